@@ -56,7 +56,8 @@ NEGATED_OPTIONS = {"wind_enabled": "--no-wind"}
 KIND_METAVAR = {"bool": "true|false", "int": "INT", "float": "NUMBER", "vector": "X,Y,Z",
                 "str": "TEXT"}
 KIND_TEXT = {"bool": "true or false (also yes/no, on/off, 1/0)", "int": "a whole number",
-             "float": "a number", "vector": "three numbers x,y,z", "str": "text"}
+             "float": "a number", "vector": "three numbers x,y,z", "str": "text",
+             "choice": "one of the parameter's choices"}
 TRUE_WORDS = {"true", "yes", "on", "1"}
 FALSE_WORDS = {"false", "no", "off", "0"}
 
@@ -101,10 +102,17 @@ def _field_help(f) -> str:
     return text.replace("%", "%%")  # argparse formats help with %
 
 
+def _metavar(f) -> str:
+    """How a --set value is written: a choice lists its choices, other kinds their shape."""
+    if field_kind(f) == "choice":
+        return "|".join(f.metadata["choices"])
+    return KIND_METAVAR[field_kind(f)]
+
+
 def _set_epilog() -> str:
     lines = ["parameters for --set FIELD=VALUE (treegen params describes them):"]
     for f in field_infos():
-        lines.append(f"  {f.name}={KIND_METAVAR[field_kind(f)]}")
+        lines.append(f"  {f.name}={_metavar(f)}")
     return "\n".join(lines)
 
 
@@ -782,10 +790,11 @@ def parameter_table() -> list[dict]:
             "name": f.name, "type": field_kind(f),
             "default": list(default) if isinstance(default, tuple) else default,
             "min": f.metadata.get("min"), "max": f.metadata.get("max"),
+            "choices": list(f.metadata["choices"] or ()),
             "unit": f.metadata.get("unit") or "", "section": f.metadata.get("section"),
             "description": f.metadata.get("doc"), "seed_name": f.metadata.get("seed_name"),
             "option": FIELD_OPTIONS.get(f.name) or NEGATED_OPTIONS.get(f.name)
-            or f"--set {f.name}={KIND_METAVAR[field_kind(f)]}",
+            or f"--set {f.name}={_metavar(f)}",
         })
     return rows
 

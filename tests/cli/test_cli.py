@@ -556,7 +556,10 @@ def test_params_json_describes_every_parameter():
         assert row["default"] == default
         assert (row["min"], row["max"]) == (f.metadata["min"], f.metadata["max"])
         assert row["description"] == f.metadata["doc"]
-        assert row["type"] in ("bool", "int", "float", "vector", "str")
+        assert row["type"] in ("bool", "int", "float", "vector", "str", "choice")
+        if row["type"] == "choice":
+            assert row["default"] in row["choices"], f.name
+            assert row["option"] == f"--set {f.name}=" + "|".join(row["choices"])
     text = treegen("params")
     assert text.returncode == 0
     for f in fields:

@@ -60,6 +60,9 @@ def blender_property(f):
         subtype = 'XYZ_LENGTH' if unit == "m" else 'XYZ'
         return bpy.props.FloatVectorProperty(default=f.default, size=3, subtype=subtype,
                                              **_bounds(f, float), **common)
+    if kind == "choice":
+        items = [(c, c.replace("_", " ").title(), "") for c in f.metadata["choices"]]
+        return bpy.props.EnumProperty(items=items, default=f.default, **common)
     return bpy.props.StringProperty(default=f.default, subtype='FILE_PATH', **common)
 
 

@@ -33,6 +33,8 @@ def _value(v) -> str:
 
 
 def _range(f) -> str:
+    if f.metadata.get("choices"):
+        return ", ".join(f"`{c}`" for c in f.metadata["choices"])
     lo, hi = f.metadata["min"], f.metadata["max"]
     if lo is None and hi is None:
         return "-"

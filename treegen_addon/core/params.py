@@ -19,7 +19,18 @@ from dataclasses import dataclass, field
 from typing import Any
 
 # UI sections, in drawing order (the redo panel and the N-panel draw one sub-panel each).
-SECTIONS = ("Trunk", "Splitting", "Bending", "Mesh & Bones", "Leaves", "Wind", "Materials", "Limits")
+SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Wind",
+            "Materials", "Limits")
+
+# The Weber-Penn crown envelopes (Creating and Rendering Realistic Trees, 1995), plus "none"
+# for the chapter's tree; core/shape.py holds their formulas.
+CROWN_SHAPES = ("none", "conical", "spherical", "hemispherical", "cylindrical",
+                "tapered_cylindrical", "flame", "inverse_conical", "tend_flame")
+BRANCH_PLACEMENTS = ("random", "spiral", "whorl")
+LEAF_ORIENTATIONS = ("grown", "hanging", "upward", "along")
+LEAF_KINDS = ("broad", "oval", "needles", "strap", "palm", "blossom")
+LEAF_TINTS = ("none", "spring", "summer", "autumn", "custom")
+BARK_KINDS = ("furrowed", "birch", "smooth", "plated")
 
 UP = (0.0, 0.0, 1.0)
 
@@ -35,9 +46,12 @@ class ParameterError(ValueError):
         super().__init__("; ".join(self.problems))
 
 
-def _p(default, doc, *, section, unit="", lo=None, hi=None, seed_name=None, name=None):
-    """A dataclass field with the metadata every derived interface needs."""
+def _p(default, doc, *, section, unit="", lo=None, hi=None, seed_name=None, name=None,
+       choices=None):
+    """A dataclass field with the metadata every derived interface needs. ``choices`` (a
+    tuple of lowercase ids, the default among them) makes a string field a choice."""
     meta = {
+        "choices": tuple(choices) if choices else None,
         "doc": doc,
         "unit": unit,
         "min": lo,
@@ -133,6 +147,44 @@ class TreeGrowthProperties:
         0.1, "Segment length shrinks this many times slower than branch thickness",
         section="Bending", lo=0.0, hi=1.0, seed_name="Length_Falloff_Scale")
 
+    # --- Shape (beyond the chapter; every default keeps the chapter's tree) -------------
+    gravity: float = _p(
+        0.0, "Branches bend toward the ground by this angle per metre of growth (negative: "
+        "toward the sky), scaled by how thin the wood is (1 - radius / trunk radius); the "
+        "trunk is exempt. A bend stops at straight down (or up)",
+        section="Shape", unit="deg/m", lo=-90.0, hi=90.0)
+    length_ratio_1: float = _p(
+        1.0, "Length budget of a branch growing from the trunk: this fraction of the trunk's "
+        "remaining iterations, the branch tapering to its tip within it (1: the chapter, "
+        "growing until its radius runs out)", section="Shape", lo=0.01, hi=1.0)
+    length_ratio_2: float = _p(
+        1.0, "Length budget of a second-order branch: this fraction of its parent's "
+        "remaining iterations", section="Shape", lo=0.01, hi=1.0)
+    length_ratio_3: float = _p(
+        1.0, "Length budget of a branch of order 3 or more: this fraction of its parent's "
+        "remaining iterations", section="Shape", lo=0.01, hi=1.0)
+    crown_shape: str = _p(
+        "none", "Crown envelope: the length budget of a branch from the trunk is scaled by "
+        "this function of its start height (Weber-Penn shapes; none: the chapter)",
+        section="Shape", choices=CROWN_SHAPES)
+    branch_placement: str = _p(
+        "random", "Where new branches turn around their parent: random (the chapter), a "
+        "spiral at divergence_angle, or whorls evenly spaced around the parent",
+        section="Shape", choices=BRANCH_PLACEMENTS)
+    divergence_angle: float = _p(
+        137.5, "Turn between one new branch and the next along a parent (spiral), or between "
+        "one whorl and the next (whorl); 137.5 is the golden angle", section="Shape",
+        unit="deg", lo=0.0, hi=360.0)
+    whorl_branches: int = _p(
+        0, "New branches per split in whorl placement (0: as the split chances say)",
+        section="Shape", lo=0, hi=12)
+    base_flare: float = _p(
+        0.0, "Trunk swelling at the ground: the radius grows by this fraction at the foot, "
+        "fading out over the first metre of the trunk", section="Shape", lo=0.0, hi=5.0)
+    dominant_trunk: bool = _p(
+        False, "The trunk's continuation never bends at random and never ends at a split, so "
+        "it stays straight and leads the tree to its top", section="Shape")
+
     # --- Mesh & Bones ------------------------------------------------------------------
     branch_resolution: int = _p(
         8, "Vertices per ring as the seed counts them (first and last share the seam), so a "
@@ -178,6 +230,18 @@ class TreeGrowthProperties:
         (1.05, 1.05, 1.575), "Frond size at trunk thickness (interpolated by the node's radii "
         "relative to the root's)", section="Leaves", unit="m", lo=0.0, hi=100.0,
         seed_name="Frond_Max_Size")
+    leaf_scale: float = _p(
+        1.0, "Scales every frond's size", section="Leaves", lo=0.01, hi=10.0)
+    leaf_cards: int = _p(
+        1, "Leaf cards per frond: the first as grown, the others turned evenly around it "
+        "and fanned out by leaf_fan", section="Leaves", lo=1, hi=8)
+    leaf_fan: float = _p(
+        35.0, "How far the extra leaf cards of a frond tilt away from the first",
+        section="Leaves", unit="deg", lo=0.0, hi=90.0)
+    leaf_orientation: str = _p(
+        "grown", "Which way a frond points: as grown (the chapter), hanging toward the "
+        "ground, upward (its cards lying flat, facing the sky), or along its twig",
+        section="Leaves", choices=LEAF_ORIENTATIONS)
 
     # --- Wind --------------------------------------------------------------------------
     wind_enabled: bool = _p(
@@ -197,6 +261,20 @@ class TreeGrowthProperties:
         lo=3, hi=1000, seed_name="20 keys (BuildNodeAnimation)")
 
     # --- Materials ---------------------------------------------------------------------
+    bark_kind: str = _p(
+        "furrowed", "Generated bark: furrowed (brown, deep cracks), birch (white with dark "
+        "lenticels and bands), smooth (grey, beech) or plated (reddish pine plates)",
+        section="Materials", choices=BARK_KINDS)
+    leaf_kind: str = _p(
+        "broad", "Generated leaf cards: broad leaves, small oval leaves (birch, aspen), "
+        "needle sprays (spruce, pine, fir), long straps (willow), a palm frond or blossom",
+        section="Materials", choices=LEAF_KINDS)
+    leaf_tint: str = _p(
+        "none", "Leaf colour: the kind's own, spring, summer or autumn colours, or "
+        "leaf_color (custom)", section="Materials", choices=LEAF_TINTS)
+    leaf_color: tuple = _p(
+        (0.2, 0.42, 0.1), "Leaf colour (sRGB) when leaf_tint is custom",
+        section="Materials", lo=0.0, hi=1.0)
     bark_image: str = _p(
         "", "Image file for the bark (empty: a generated bark texture)", section="Materials",
         seed_name="SetBranchMaterial")
@@ -280,8 +358,10 @@ def field_infos() -> list[dataclasses.Field]:
 
 
 def field_kind(f: dataclasses.Field) -> str:
-    """'bool', 'int', 'float', 'vector' or 'str' - the shape of a parameter's value."""
+    """'bool', 'int', 'float', 'vector', 'choice' or 'str' - the shape of a parameter's value."""
     default = f.default
+    if f.metadata.get("choices"):
+        return "choice"
     if isinstance(default, bool):
         return "bool"
     if isinstance(default, int):
@@ -313,14 +393,17 @@ def coerce(f: dataclasses.Field, value: Any):
                 and all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in value)):
             return tuple(float(c) for c in value)
         raise ParameterError([f"{name}: expected a list of 3 numbers, got {value!r}"])
-    elif kind == "str":
+    elif kind in ("str", "choice"):
         if isinstance(value, str):
             return value
     raise ParameterError([f"{name}: expected {kind}, got {type(value).__name__} {value!r}"])
 
 
 def range_text(f) -> str:
-    """A field's allowed range as people read it: "[0, 100]%", "[0, 100] m"; "" if none."""
+    """A field's allowed range as people read it: "[0, 100]%", "[0, 100] m", "{a, b}" for a
+    choice; "" if none."""
+    if f.metadata.get("choices"):
+        return "{" + ", ".join(f.metadata["choices"]) + "}"
     lo, hi, unit = f.metadata["min"], f.metadata["max"], f.metadata["unit"]
     if lo is None and hi is None:
         return ""
@@ -340,6 +423,11 @@ def _range_problems(p: TreeGrowthProperties) -> list[str]:
         if kind == "str":
             if not isinstance(value, str):
                 problems.append(f"{f.name}: expected a string, got {value!r}")
+            continue
+        if kind == "choice":
+            if value not in f.metadata["choices"]:
+                problems.append(f"{f.name}: {value!r} is not one of "
+                                f"{', '.join(f.metadata['choices'])}")
             continue
         comps = value if kind == "vector" else (value,)
         if kind == "vector" and (not isinstance(value, (tuple, list)) or len(value) != 3):
