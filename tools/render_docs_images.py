@@ -55,6 +55,7 @@ SENSOR_MM = 24.0                    # sensor height (sensor_fit VERTICAL)
 # Degrees the cameras look down: more than half the vertical field of view (13.5 degrees at
 # 50 mm on a 24 mm sensor), so the horizon is above the frame.
 ELEVATION = 15.0
+HIGH_ELEVATION = 45.0               # the second view of each preset, from above
 MARGIN = 0.06                       # fraction of the half frame kept free on each side
 BONE_COLOURS = ((1.0, 0.45, 0.05), (0.1, 0.75, 1.0), (1.0, 0.9, 0.1), (1.0, 0.2, 0.55))
 
@@ -189,14 +190,21 @@ def write_png(path: Path, rgb: np.ndarray):
 # --- the pictures -----------------------------------------------------------------------
 
 def render_preset(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
+    """The preset from the side and from above (HIGH_ELEVATION), side by side: a crown's
+    outline reads from the side, its fill and branch placement from above."""
     scene = fresh_scene(samples)
     arm_ob, model = grow(preset_id)
-    place_camera(scene, mesh_points(arm_ob), SIZE, azimuth_deg=-30.0, elevation_deg=ELEVATION)
-    img = render_to_array(scene, tmp / f"{preset_id}.png")
+    points = mesh_points(arm_ob)
+    views = []
+    for i, elevation in enumerate((ELEVATION, HIGH_ELEVATION)):
+        place_camera(scene, points, SIZE, azimuth_deg=-30.0, elevation_deg=elevation)
+        views.append(render_to_array(scene, tmp / f"{preset_id}_{i}.png")[..., :3])
+    gap = np.full((SIZE[1], 4, 3), 0.25, np.float32)
     target = out / f"preset_{preset_id}.png"
-    write_png(target, img)
+    write_png(target, np.concatenate([views[0], gap, views[1]], axis=1))
     s = model.stats
-    return f"{target.name}: {s['bones']} bones, {s['vertices']} vertices, {s['fronds']} fronds"
+    return (f"{target.name}: {s['bones']} bones, {s['vertices']} vertices, "
+            f"{s['triangles']} triangles, {s['fronds']} fronds")
 
 
 def render_wind_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str:

@@ -16,7 +16,14 @@ from treegen_addon.core import TreeGrowthProperties, build_tree
 h = hashlib.sha256()
 for kw in ({}, {"seed": 9, "initial_branch_count": 3, "lod": 2, "max_bones": 20},
            {"seed": 4, "max_iteration_count": 30, "two_split_chance": 30,
-            "segdev_parent_weight": 0.5, "wind_direction": (0.3, -0.8, 0.1)}):
+            "segdev_parent_weight": 0.5, "wind_direction": (0.3, -0.8, 0.1)},
+           {"seed": 5, "gravity": 20.0, "length_ratio_1": 0.5, "crown_shape": "conical",
+            "branch_placement": "spiral", "base_flare": 0.5, "leaf_cards": 3,
+            "leaf_orientation": "hanging", "two_split_chance": 40,
+            "split_chance_by_order": 0.5},
+           {"seed": 6, "branch_placement": "whorl", "whorl_branches": 4, "dominant_trunk": True,
+            "two_split_chance": 100, "gravity": -10.0, "leaf_orientation": "upward",
+            "leaf_scale": 0.7, "crown_shape": "flame"}):
     m = build_tree(TreeGrowthProperties(**kw))
     arrays = [m.nodes.position, m.nodes.direction, m.nodes.right, m.nodes.dimensions,
               m.bones.matrix, m.mesh.positions, m.mesh.triangles, m.mesh.corner_uv,

@@ -22,6 +22,7 @@ import numpy as np
 
 from .model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_ancestor
 from .params import TreeGrowthProperties
+from .shape import BranchState, Shape
 
 # New branches start this many taper steps thinner than their parent (seed fStepScale):
 # thin enough to be rotated inside the parent without piercing its skin.
@@ -86,24 +87,30 @@ class _Grower:
         self.rng = random.Random(seed)
         self.pos, self.dir, self.right, self.dims = [], [], [], []
         self.type, self.iteration, self.segment, self.parent, self.children = [], [], [], [], []
+        self.order = []
         root = p.root_dimensions
         # Taper steps (seed ScalarX/Y/Z): radii reach 0 at Max_Iteration_Count; length
         # shrinks Length_Falloff_Scale times as fast.
         n = p.max_iteration_count
         self.step = (root[0] / n, root[1] / n, root[2] / n * p.length_falloff_scale)
         self.growth_dir = _normalize(tuple(p.growth_dir))
+        self.shape = Shape(p, self.step)
 
     # -- seed ChanceResult / DeviateNode --------------------------------------------------
     def chance(self, percent: float) -> bool:
         return self.rng.random() * 100.0 < percent
 
-    def deviate(self, uid: int, min_cone: float, max_cone: float, rotate: float):
+    def deviate(self, uid: int, min_cone: float, max_cone: float, rotate: float, turn=None):
         """Bend the node about its right vector by +-[min, max] degrees, then turn it about
-        the original (parent) direction by [-rotate/2, rotate/2]; re-orthogonalize right."""
+        the original (parent) direction by [-rotate/2, rotate/2]; re-orthogonalize right.
+        A given ``turn`` (degrees, beyond the chapter) is added to the random turn, and the
+        bend keeps its sign, so the turn alone says where around the parent it leans."""
         azimuth = min_cone + (max_cone - min_cone) * self.rng.random()
         polar = rotate * self.rng.random() - rotate / 2.0
         if self.chance(50.0):
             azimuth = -azimuth
+        if turn is not None:   # the random turn becomes a jitter about the regular one
+            azimuth, polar = abs(azimuth), turn + polar
         normal = self.dir[uid]
         right = self.right[uid]
         d = _rotate(normal, right, azimuth)
@@ -115,7 +122,8 @@ class _Grower:
         self.right[uid] = r
 
     # -- node creation -------------------------------------------------------------------
-    def new_node(self, kind, parent, position, direction, right, dims, iteration, segment):
+    def new_node(self, kind, parent, position, direction, right, dims, iteration, segment,
+                 order):
         uid = len(self.type)
         if uid >= self.p.max_nodes:
             raise TreeTooLargeError(_explosion_message(self.p))
@@ -127,6 +135,7 @@ class _Grower:
         self.iteration.append(iteration)
         self.segment.append(segment)
         self.parent.append(parent)
+        self.order.append(order)
         self.children.append([])
         if parent >= 0:
             self.children[parent].append(uid)
@@ -138,65 +147,77 @@ class _Grower:
         right = initial_right(direction)
         for _ in range(p.initial_branch_count):
             root = self.new_node(BEGIN, -1, (0.0, 0.0, 0.0), direction, right,
-                                 tuple(p.root_dimensions), 0, 0)
+                                 tuple(p.root_dimensions), 0, 0, 0)
             if p.initial_branch_count > 1:
                 self.deviate(root, p.split_deviation_min_cone, p.split_deviation_max_cone,
                              p.split_deviation_rotate)
-            self.build_branch_nodes(root, 0)
+            self.build_branch_nodes(root, 0, self.shape.trunk())
 
-    def build_branch_nodes(self, start: int, start_iteration: int):
+    def build_branch_nodes(self, start: int, start_iteration: int, branch: BranchState):
         """The seed's recursive BuildBranchNodes, run on an explicit stack.
 
-        A frame is [node, iteration, stage, new branches left, continuation is END]; stage
-        0 makes the continuation, 1 the new branches (one per visit), 2 the frond."""
-        stack = [[start, start_iteration, 0, 0, False]]
+        A frame is [node, iteration, stage, new branches left, continuation is END, branch
+        state, new branches in all, whorl index]; stage 0 makes the continuation, 1 the new
+        branches (one per visit), 2 the frond."""
+        stack = [[start, start_iteration, 0, 0, False, branch, 0, 0]]
         while stack:
             frame = stack[-1]
-            node, iteration, stage = frame[0], frame[1], frame[2]
+            node, iteration, stage, branch = frame[0], frame[1], frame[2], frame[5]
             if stage == 0:
                 if self.type[node] == END:
                     stack.pop()
                     continue
-                child, new_branches, ends = self.continue_branch(node, iteration)
-                frame[2], frame[3], frame[4] = 1, new_branches, ends
-                stack.append([child, iteration + 1, 0, 0, False])
+                child, new_branches, ends = self.continue_branch(node, iteration, branch)
+                frame[2], frame[3], frame[4], frame[6] = 1, new_branches, ends, new_branches
+                if new_branches:
+                    # The whorl's number along its branch, taken now: the branches themselves
+                    # start after the continuation's whole subtree has grown.
+                    frame[7] = branch.whorls
+                    branch.whorls += 1
+                stack.append([child, iteration + 1, 0, 0, False, branch, 0, 0])
             elif stage == 1 and frame[3] > 0:
                 frame[3] -= 1
-                stack.append([self.start_branch(node, iteration), iteration + 1, 0, 0, False])
+                index = frame[6] - frame[3] - 1
+                uid, state = self.start_branch(node, iteration, branch, (index, frame[6],
+                                               frame[7]), fork=frame[4])
+                stack.append([uid, iteration + 1, 0, 0, False, state, 0, 0])
             else:
                 self.maybe_frond(node, iteration, frame[4])
                 stack.pop()
 
-    def continue_branch(self, node: int, iteration: int):
+    def continue_branch(self, node: int, iteration: int, branch: BranchState):
         """Make the node's continuation child; return it, the number of new branches to
         start beside it, and whether the continuation ends the branch."""
         p = self.p
         dims = self.dims[node]
-        ends = iteration == p.max_iteration_count
+        ends = iteration == branch.end
         new_count = 1
-        if (iteration < p.max_iteration_count
+        straight = self.shape.straight_trunk and branch.order == 0
+        if (iteration < branch.end
                 and p.min_split_iteration <= iteration <= p.max_split_iteration
                 and p.min_split_size <= dims[0] <= p.max_split_size
                 and p.min_split_size <= dims[1] <= p.max_split_size):
             # Three independent draws, in order; the last success wins.
-            if self.chance(p.two_split_chance):
+            scale = self.shape.split_scale(branch.order) if branch.order else 1.0
+            if self.chance(p.two_split_chance * scale):
                 new_count = 2
-            if self.chance(p.three_split_chance):
+            if self.chance(p.three_split_chance * scale):
                 new_count = 3
-            if self.chance(p.four_split_chance):
+            if self.chance(p.four_split_chance * scale):
                 new_count = 4
-            if new_count > 1 and self.chance(p.split_end_chance):
+            if new_count > 1 and self.chance(p.split_end_chance) and not straight:
                 ends = True
-        sx, sy, sz = self.step
-        if not _can_step(dims, self.step, 1.0):
+        step = branch.step
+        sx, sy, sz = step
+        if not _can_step(dims, step, 1.0):
             ends = True  # too thin or short for another full step
         child_dims = (max(dims[0] - sx, 0.0), max(dims[1] - sy, 0.0), max(dims[2] - sz, 0.0))
         direction = self.dir[node]
         child = self.new_node(END if ends else SEGMENT, node,
                               _add(self.pos[node], _scale(direction, dims[2])),
                               direction, self.right[node], child_dims, iteration,
-                              self.segment[node] + 1)
-        if self.chance(p.segment_deviation_chance):
+                              self.segment[node] + 1, branch.order)
+        if self.chance(p.segment_deviation_chance) and not straight:
             self.deviate(child, p.segment_deviation_min_cone, p.segment_deviation_max_cone,
                          p.segment_deviation_rotate)
             d = self.dir[child]
@@ -206,26 +227,40 @@ class _Grower:
             # The weights move the direction; keep right orthogonal to it (the seed leaves
             # it as it was, which tilts the next ring - see docs/algorithm.md).
             self.right[child] = _orthonormal_right(self.dir[child], self.right[child])
+        if self.shape.gravity:
+            self.droop(child, branch.order, dims[2])
         # New branches need room to start four steps thinner than this node.
-        if not _can_step(dims, self.step, BRANCH_STEP_SCALE):
+        if not _can_step(dims, step, BRANCH_STEP_SCALE):
             new_count = 1
-        return child, new_count - 1, ends
+        return child, self.shape.split_count(new_count - 1, branch.order), ends
 
-    def start_branch(self, node: int, iteration: int) -> int:
+    def droop(self, uid: int, order: int, length: float):
+        """Gravity on a continuation (beyond the chapter, see shape.py)."""
+        d = self.shape.droop(self.dir[uid], order, length, self.dims[uid][0])
+        if d is not self.dir[uid]:
+            self.dir[uid] = d
+            self.right[uid] = _orthonormal_right(d, self.right[uid])
+
+    def start_branch(self, node: int, iteration: int, branch: BranchState, place: tuple,
+                     fork: bool):
         """A BEGIN node four taper steps thinner than its parent, bent with the split cone
-        (and, unlike a continuation, not pulled toward the parent or growth direction)."""
+        (and, unlike a continuation, not pulled toward the parent or growth direction).
+        Returns it and its branch's state. ``place``: (index among this node's new branches,
+        their count, the node's whorl number); ``fork``: the parent ends at this split."""
         p = self.p
         dims = self.dims[node]
         k = BRANCH_STEP_SCALE
-        sx, sy, sz = self.step
-        uid = self.new_node(BEGIN, node,
-                            _add(self.pos[node], _scale(self.dir[node], dims[2])),
-                            self.dir[node], self.right[node],
-                            (dims[0] - sx * k, dims[1] - sy * k, dims[2] - sz * k),
-                            iteration, 0)
+        sx, sy, sz = branch.step
+        position = _add(self.pos[node], _scale(self.dir[node], dims[2]))
+        start_dims = (dims[0] - sx * k, dims[1] - sy * k, dims[2] - sz * k)
+        state = self.shape.new_branch_budget(branch, iteration, start_dims, position, fork)
+        uid = self.new_node(BEGIN, node, position, self.dir[node], self.right[node],
+                            start_dims, iteration, 0, state.order)
+        turn = self.shape.placement_turn(branch.placed, *place)
+        branch.placed += 1
         self.deviate(uid, p.split_deviation_min_cone, p.split_deviation_max_cone,
-                     p.split_deviation_rotate)
-        return uid
+                     p.split_deviation_rotate, turn)
+        return uid, state
 
     def maybe_frond(self, node: int, iteration: int, continuation_ends: bool):
         """Seed 12.7: from Min_Frond_Create_Iteration on, a frond with Frond_Create_Chance,
@@ -236,7 +271,7 @@ class _Grower:
         if not (self.chance(p.frond_create_chance) or continuation_ends):
             return
         uid = self.new_node(FROND, node, self.pos[node], self.dir[node], self.right[node],
-                            self.dims[node], iteration + 1, 0)
+                            self.dims[node], iteration + 1, 0, self.order[node])
         self.deviate(uid, p.split_deviation_min_cone, p.split_deviation_max_cone,
                      p.split_deviation_rotate)
         # The child list must hold the frond before an END child (the seed's skinning walks
@@ -298,6 +333,7 @@ def grow(p: TreeGrowthProperties, seed: int) -> tuple[Nodes, Branches]:
         parent=parent,
         branch=branch,
         children=g.children,
+        order=np.array(g.order, dtype=np.int32),
     )
     branches = Branches(begin=begins, parent_node=parent[begins])
     return nodes, branches

@@ -15,6 +15,7 @@ import numpy as np
 
 from .model import BEGIN, END, FROND, SEGMENT, MeshArrays, Nodes
 from .params import TreeGrowthProperties
+from . import foliage
 from .skeleton import chain_order
 
 FROND_VERTS = 16
@@ -66,10 +67,11 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
     is_frond = _kept_fronds(nodes, detail)
     ring_parent = _ring_parents(nodes, is_ring)
     kept_segment = (kind == SEGMENT) & is_ring
+    cards = p.leaf_cards
     vert_count = np.where(is_ring, sides, 0) + np.where(kind == END, 1, 0)
-    vert_count += np.where(is_frond, FROND_VERTS, 0)
+    vert_count += np.where(is_frond, FROND_VERTS * cards, 0)
     face_count = np.where(kept_segment, 2 * sides, 0) + np.where(kind == END, sides, 0)
-    face_count += np.where(is_frond, FROND_TRIS, 0)
+    face_count += np.where(is_frond, FROND_TRIS * cards, 0)
 
     uid = np.arange(len(nodes))
     order = np.lexsort((uid, is_frond, nodes.branch))
@@ -83,7 +85,7 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
     corner_uv = np.empty((n_faces, 3, 2), np.float32)
     v_coord = _ring_v(nodes, p)
 
-    _rings(nodes, np.flatnonzero(is_ring), vstart, positions, sides)
+    _rings(nodes, np.flatnonzero(is_ring), vstart, positions, sides, p)
     _segments(nodes, ring_parent, np.flatnonzero(kept_segment), vstart, fstart, sides,
               v_coord, p.texture_scale_u, triangles, corner_uv)
     _tips(nodes, ring_parent, np.flatnonzero(kind == END), vstart, fstart, sides, v_coord,
@@ -164,11 +166,13 @@ def _ortho(nodes: Nodes, uids: np.ndarray) -> np.ndarray:
     return np.cross(nodes.direction[uids], nodes.right[uids])
 
 
-def _rings(nodes, uids, vstart, positions, sides):
+def _rings(nodes, uids, vstart, positions, sides, p):
     cos, sin = ring_angles(sides)
     right = nodes.right[uids][:, None, :]
     ortho = _ortho(nodes, uids)[:, None, :]
     dims = nodes.dimensions[uids]
+    if p.base_flare > 0.0:
+        dims = dims * foliage.flare_factor(nodes, uids, p)[:, None]
     ring = (nodes.position[uids][:, None, :]
             + right * (dims[:, 0:1] * cos)[:, :, None]
             + ortho * (dims[:, 1:2] * sin)[:, :, None])
@@ -251,19 +255,22 @@ def frond_sizes(nodes: Nodes, uids: np.ndarray, p: TreeGrowthProperties) -> np.n
 
 
 def _fronds(nodes, uids, vstart, fstart, p, positions, triangles, corner_uv):
+    """Each frond's cards (Leaf Cards of them, card after card): the seed's two crossed
+    quads on the card's frame (right, ortho, axis)."""
     if len(uids) == 0:
         return
     size = frond_sizes(nodes, uids, p)
-    right = nodes.right[uids][:, None, :]
-    ortho = _ortho(nodes, uids)[:, None, :]
-    axis = nodes.direction[uids][:, None, :]
-    side_axis = np.where(_FROND_ALONG_ORTHO[None, :, None], ortho, right)
+    if p.leaf_scale != 1.0:
+        size = size * p.leaf_scale
     side_len = np.where(_FROND_ALONG_ORTHO[None, :], size[:, 1:2], size[:, 0:1])
-    verts = (nodes.position[uids][:, None, :]
-             + side_axis * (side_len * _FROND_SIDE)[:, :, None]
-             + axis * (size[:, 2:3] * _FROND_UP)[:, :, None])
-    vidx = vstart[uids][:, None] + np.arange(FROND_VERTS)
-    positions[vidx] = verts
-    fidx = fstart[uids][:, None] + np.arange(FROND_TRIS)
-    triangles[fidx] = vstart[uids][:, None, None] + _FROND_TRIS[None]
-    corner_uv[fidx] = _FROND_UV[_FROND_TRIS][None]
+    for card, (right, ortho, axis) in enumerate(foliage.card_frames(nodes, uids, p)):
+        right, ortho, axis = right[:, None, :], ortho[:, None, :], axis[:, None, :]
+        side_axis = np.where(_FROND_ALONG_ORTHO[None, :, None], ortho, right)
+        verts = (nodes.position[uids][:, None, :]
+                 + side_axis * (side_len * _FROND_SIDE)[:, :, None]
+                 + axis * (size[:, 2:3] * _FROND_UP)[:, :, None])
+        first_vertex = vstart[uids] + card * FROND_VERTS
+        positions[first_vertex[:, None] + np.arange(FROND_VERTS)] = verts
+        fidx = (fstart[uids] + card * FROND_TRIS)[:, None] + np.arange(FROND_TRIS)
+        triangles[fidx] = first_vertex[:, None, None] + _FROND_TRIS[None]
+        corner_uv[fidx] = _FROND_UV[_FROND_TRIS][None]

@@ -44,6 +44,8 @@ class Nodes:
     parent: np.ndarray          # (N,) int32, -1 for a trunk's root
     branch: np.ndarray          # (N,) int32: index of the branch the node belongs to
     children: list              # children[i]: child UIDs in the seed's child-list order
+    order: np.ndarray           # (N,) int32: branch order, 0 on a trunk, parent's + 1 on a
+                                #   branch (a frond: its node's); beyond the chapter
 
     def __len__(self) -> int:
         return len(self.type)

@@ -163,20 +163,26 @@ class TreeGrowthProperties:
     length_ratio_3: float = _p(
         1.0, "Length budget of a branch of order 3 or more: this fraction of its parent's "
         "remaining iterations", section="Shape", lo=0.01, hi=1.0)
+    split_chance_by_order: float = _p(
+        1.0, "The split chances are multiplied by this once per branch order (1: the chapter, "
+        "every order alike); lower values keep side branches simpler than the trunk",
+        section="Shape", lo=0.0, hi=1.0)
     crown_shape: str = _p(
         "none", "Crown envelope: the length budget of a branch from the trunk is scaled by "
         "this function of its start height (Weber-Penn shapes; none: the chapter)",
         section="Shape", choices=CROWN_SHAPES)
     branch_placement: str = _p(
         "random", "Where new branches turn around their parent: random (the chapter), a "
-        "spiral at divergence_angle, or whorls evenly spaced around the parent",
+        "spiral at divergence_angle, or whorls evenly spaced around the parent; in spiral "
+        "and whorl, split_deviation_rotate is a random jitter about that turn",
         section="Shape", choices=BRANCH_PLACEMENTS)
     divergence_angle: float = _p(
         137.5, "Turn between one new branch and the next along a parent (spiral), or between "
         "one whorl and the next (whorl); 137.5 is the golden angle", section="Shape",
         unit="deg", lo=0.0, hi=360.0)
     whorl_branches: int = _p(
-        0, "New branches per split in whorl placement (0: as the split chances say)",
+        0, "New branches per split of the trunk in whorl placement (0: as the split chances "
+        "say; branches of branches always follow the split chances)",
         section="Shape", lo=0, hi=12)
     base_flare: float = _p(
         0.0, "Trunk swelling at the ground: the radius grows by this fraction at the foot, "

@@ -1,0 +1,191 @@
+"""Growth rules beyond the chapter: droop, branch length budgets, crown envelopes, branch
+placement and a dominant trunk.
+
+``growth.py`` is the chapter; it calls this module at a few named points, each a no-op when
+its parameters are at their defaults, so the chapter's tree stays bit-identical:
+
+* :func:`new_branch_budget` - the iteration budget (and so the taper) of a new branch;
+* :func:`placement_turn` - the turn of a new branch about its parent (random in the chapter);
+* :func:`droop` - the pull of gravity on a continuation's direction;
+* :attr:`Shape.straight_trunk` - the trunk keeps its line and is never ended by a split.
+
+The exact rules are stated in docs/algorithm.md, "Beyond the chapter". Vector maths uses
+``math`` on tuples, as growth.py does, for the same bit-for-bit reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .params import TreeGrowthProperties
+
+DOWN = (0.0, 0.0, -1.0)
+UP = (0.0, 0.0, 1.0)
+
+
+@dataclass
+class BranchState:
+    """What growth knows about the branch a node belongs to.
+
+    ``order``: 0 for a trunk, parent's + 1 for a branch. ``end``: the iteration at which the
+    branch ends (the chapter: Max_Iteration_Count for every branch). ``step``: the taper step
+    (radius x, radius y, length) each continuation shrinks by (the chapter: one global step).
+    ``placed`` / ``whorls``: branches started from it so far, and its nodes that split.
+    """
+
+    order: int
+    end: int
+    step: tuple
+    placed: int = 0
+    whorls: int = 0
+
+
+# Weber-Penn's ShapeRatio: the length of a branch relative to the longest, by its position
+# ``ratio`` on the crown (1 at the crown's base, 0 at the tree's top).
+SHAPE_RATIOS = {
+    "conical": lambda r: 0.2 + 0.8 * r,
+    "spherical": lambda r: 0.2 + 0.8 * math.sin(math.pi * r),
+    "hemispherical": lambda r: 0.2 + 0.8 * math.sin(0.5 * math.pi * r),
+    "cylindrical": lambda r: 1.0,
+    "tapered_cylindrical": lambda r: 0.5 + 0.5 * r,
+    "flame": lambda r: r / 0.7 if r <= 0.7 else (1.0 - r) / 0.3,
+    "inverse_conical": lambda r: 1.0 - 0.8 * r,
+    "tend_flame": lambda r: 0.5 + 0.5 * r / 0.7 if r <= 0.7 else 0.5 + 0.5 * (1.0 - r) / 0.3,
+}
+
+
+class Shape:
+    """The rules beyond the chapter for one growth run (parameters resolved once)."""
+
+    def __init__(self, p: TreeGrowthProperties, step: tuple):
+        self.p = p
+        self.step = step
+        self.ratios = (p.length_ratio_1, p.length_ratio_2, p.length_ratio_3)
+        self.budgets = p.crown_shape != "none" or any(r != 1.0 for r in self.ratios)
+        self.straight_trunk = p.dominant_trunk
+        self.placement = p.branch_placement
+        self.gravity = p.gravity
+        self.root_radius = p.root_dimensions[0]
+        self.axis = _unit(tuple(p.initial_direction))
+        self.height, self.crown_base = _trunk_heights(p, step)
+
+    # -- budgets -----------------------------------------------------------------------
+    def trunk(self) -> BranchState:
+        return BranchState(0, self.p.max_iteration_count, self.step)
+
+    def new_branch_budget(self, parent: BranchState, iteration: int, dims: tuple,
+                          position: tuple, fork: bool) -> BranchState:
+        """The state of a branch started at ``iteration`` beside a node of ``parent``, with
+        start ``dims`` and ``position``. The chapter: the parent's end and step. A ``fork``
+        (the parent ends at this split) carries the parent on: same order, end and step."""
+        if fork:
+            return BranchState(parent.order, parent.end, parent.step)
+        order = parent.order + 1
+        if not self.budgets:
+            return BranchState(order, parent.end, parent.step)
+        fraction = self.ratios[min(order, 3) - 1]
+        if order == 1:
+            fraction *= self.envelope(position)
+        remaining = parent.end - iteration
+        budget = max(1, int(math.floor(fraction * remaining + 0.5)))
+        if budget >= remaining:
+            return BranchState(order, parent.end, parent.step)
+        # Taper to a point within the budget: the step that takes the start radius to 0 in
+        # ``budget`` continuations, never gentler than the parent's.
+        k = max(1.0, dims[0] / (parent.step[0] * budget), dims[1] / (parent.step[1] * budget))
+        step = (parent.step[0] * k, parent.step[1] * k, parent.step[2] * k)
+        return BranchState(order, iteration + budget, step)
+
+    def envelope(self, position: tuple) -> float:
+        """The crown shape's ratio for a branch starting at ``position`` (height along the
+        trunk's initial direction, relative to the crown between its base and the top)."""
+        shape = SHAPE_RATIOS.get(self.p.crown_shape)
+        if shape is None:
+            return 1.0
+        h = _dot(position, self.axis)
+        span = self.height - self.crown_base
+        ratio = (self.height - h) / span if span > 0 else 0.0
+        return max(0.0, shape(min(1.0, max(0.0, ratio))))
+
+    # -- placement ---------------------------------------------------------------------
+    def placement_turn(self, placed: int, index: int, count: int, whorl: int):
+        """The turn (degrees) of a new branch about its parent, or None for the chapter's
+        random turn. ``placed``: branches already started from this parent branch;
+        ``index`` / ``count``: this branch's place among those started at this node;
+        ``whorl``: the node's number among the parent branch's splitting nodes, from its
+        base."""
+        if self.placement == "spiral":
+            return (placed * self.p.divergence_angle) % 360.0
+        if self.placement == "whorl":
+            return (whorl * self.p.divergence_angle + index * 360.0 / count) % 360.0
+        return None
+
+    def split_count(self, count: int, order: int) -> int:
+        """New branches at a splitting node: whorl_branches on a trunk in whorl placement,
+        if set; else the split chances' count."""
+        if (self.placement == "whorl" and self.p.whorl_branches > 0 and count > 0
+                and order == 0):
+            return self.p.whorl_branches
+        return count
+
+    def split_scale(self, order: int) -> float:
+        """Factor on the split chances of a node of this order (1 for the chapter)."""
+        return self.p.split_chance_by_order ** order
+
+    # -- gravity -----------------------------------------------------------------------
+    def droop(self, direction: tuple, order: int, length: float, radius: float) -> tuple:
+        """``direction`` turned toward the ground by gravity x length x thinness degrees
+        (toward the sky for negative gravity), stopping at straight down (up). The trunk
+        (order 0) and wood as thick as the trunk's root are not bent."""
+        if self.gravity == 0.0 or order == 0:
+            return direction
+        thinness = max(0.0, 1.0 - radius / self.root_radius)
+        angle = abs(self.gravity) * length * thinness
+        target = DOWN if self.gravity > 0 else UP
+        return turn_toward(direction, target, angle)
+
+
+def turn_toward(direction: tuple, target: tuple, angle_deg: float) -> tuple:
+    """Rotate the unit ``direction`` toward the unit ``target`` by ``angle_deg``, no further
+    than reaching it."""
+    cos_between = max(-1.0, min(1.0, _dot(direction, target)))
+    between = math.degrees(math.acos(cos_between))
+    axis = _cross(direction, target)
+    n = math.sqrt(_dot(axis, axis))
+    if n < 1e-12 or angle_deg <= 0.0:
+        return direction   # already there (or exactly opposite: no preferred side)
+    axis = (axis[0] / n, axis[1] / n, axis[2] / n)
+    t = math.radians(min(angle_deg, between))
+    c, s = math.cos(t), math.sin(t)
+    kxv = _cross(axis, direction)
+    kv = _dot(axis, direction)
+    return _unit((direction[0] * c + kxv[0] * s + axis[0] * kv * (1.0 - c),
+                  direction[1] * c + kxv[1] * s + axis[1] * kv * (1.0 - c),
+                  direction[2] * c + kxv[2] * s + axis[2] * kv * (1.0 - c)))
+
+
+def _trunk_heights(p: TreeGrowthProperties, step: tuple) -> tuple[float, float]:
+    """The height of a straight trunk (the sum of its segment lengths, each one length step
+    shorter than the one before, down to Max_Iteration_Count) and the height at which it
+    may first split (Min_Split_Iteration): the crown envelope's top and base."""
+    # Segment i is root length - i length steps; the END ends segment Max_Iteration_Count.
+    lengths = [max(0.0, p.root_dimensions[2] - i * step[2])
+               for i in range(p.max_iteration_count + 1)]
+    # The first new branch can start on top of the node of Min_Split_Iteration, which is the
+    # (Min_Split_Iteration + 2)-th trunk node (the root and its first child share iteration 0).
+    base = sum(lengths[:min(p.min_split_iteration + 1, len(lengths))])
+    return sum(lengths), base
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _unit(a):
+    n = math.sqrt(_dot(a, a))
+    return a if n == 0.0 else (a[0] / n, a[1] / n, a[2] / n)
