@@ -229,8 +229,8 @@ def test_a_file_over_the_size_limit_is_refused_unread(tmp_path):
 
 def test_unknown_id_lists_what_exists(tmp_path):
     presets.save_preset("mine", TreeGrowthProperties(seed=4), user_dir=tmp_path)
-    err = problems_of(lambda: presets.load_preset("oak", user_dir=tmp_path))
-    assert "unknown preset 'oak'" in str(err)
+    err = problems_of(lambda: presets.load_preset("baobab", user_dir=tmp_path))
+    assert "unknown preset 'baobab'" in str(err)
     for preset_id in SPECIES + ("mine",):
         assert preset_id in str(err)
 
