@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from contextlib import contextmanager
 
 import bpy
 
@@ -37,10 +38,13 @@ def _bounds(f, cast):
     return out
 
 
-def blender_property(f):
-    """The bpy.props definition of one dataclass field."""
+def blender_property(f, update=None):
+    """The bpy.props definition of one dataclass field; ``update(holder, context)``, when
+    given, runs after each change of the value."""
     kind = field_kind(f)
     common = {"name": _label(f), "description": _description(f)}
+    if update is not None:
+        common["update"] = update
     unit = f.metadata.get("unit")
     if kind == "bool":
         return bpy.props.BoolProperty(default=f.default, **common)
@@ -66,8 +70,11 @@ def blender_property(f):
     return bpy.props.StringProperty(default=f.default, subtype='FILE_PATH', **common)
 
 
-def parameter_annotations() -> dict:
-    return {f.name: blender_property(f) for f in field_infos()}
+def parameter_annotations(update=None) -> dict:
+    """bpy.props for every parameter; ``update(name)``, when given, makes the update
+    callback of the parameter ``name`` (the PropertyGroup's; the operator has none)."""
+    return {f.name: blender_property(f, None if update is None else update(f.name))
+            for f in field_infos()}
 
 
 def params_from(holder) -> TreeGrowthProperties:
@@ -82,15 +89,52 @@ def params_from(holder) -> TreeGrowthProperties:
 
 
 def params_into(holder, params: TreeGrowthProperties):
-    for f in dataclasses.fields(params):
-        setattr(holder, f.name, getattr(params, f.name))
+    """Write all parameters; TreeGen's own writes are not edits (see updates_muted)."""
+    with updates_muted():
+        for f in dataclasses.fields(params):
+            setattr(holder, f.name, getattr(params, f.name))
+
+
+# A parameter edit on a tree's PropertyGroup calls ``_listener(settings, context, name)``
+# (ui.live sets it while registered) unless TreeGen itself is writing the values.
+_listener = None
+_muted = 0
+
+
+def set_parameter_listener(listener):
+    global _listener
+    _listener = listener
+
+
+@contextmanager
+def updates_muted():
+    """Writes inside this block (presets, New Seed, the seed a build picked) do not count as
+    edits: no listener call, so no rebuild from within a rebuild."""
+    global _muted
+    _muted += 1
+    try:
+        yield
+    finally:
+        _muted -= 1
+
+
+def _settings_update(name):
+    def update(settings, context):
+        if _listener is not None and not _muted:
+            _listener(settings, context, name)
+    return update
 
 
 class TreeGenSettings(bpy.types.PropertyGroup):
     """A tree's parameters and state, on its armature object."""
 
     __annotations__ = {
-        **parameter_annotations(),
+        **parameter_annotations(update=_settings_update),
+        "auto_regenerate": bpy.props.BoolProperty(
+            name="Auto-Regenerate", default=True,
+            description="Regrow the tree whenever one of its parameters changes in the "
+                        "sidebar (slow trees once the value settles). Off: only Regenerate "
+                        "rebuilds"),
         "is_tree": bpy.props.BoolProperty(
             name="Is TreeGen Tree", default=False,
             description="This armature is a TreeGen tree that can be regenerated"),
