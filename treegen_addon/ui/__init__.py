@@ -10,7 +10,7 @@ import bpy
 
 from .. import cli
 from ..blender import properties
-from . import operators, panels
+from . import live, operators, panels
 
 
 def _class_step(cls):
@@ -26,8 +26,9 @@ def _cli_step():
 
 def _steps():
     yield properties.register, properties.unregister
-    for cls in operators.classes + panels.classes:
+    for cls in live.classes + operators.classes + panels.classes:
         yield _class_step(cls)
+    yield live.register, live.unregister
     yield (lambda: bpy.types.VIEW3D_MT_add.append(panels.draw_add_menu),
            lambda: bpy.types.VIEW3D_MT_add.remove(panels.draw_add_menu))
     yield _cli_step()

@@ -9,14 +9,13 @@ import bpy
 
 from .. import presets
 from ..blender import build
-from ..blender.properties import parameter_annotations, params_from, params_into
-from ..core import ParameterError, TreeTooLargeError
+from ..blender.properties import (parameter_annotations, params_from, params_into,
+                                  updates_muted)
 from ..core.params import SECTIONS, field_infos
+from . import live
+from .live import USER_ERRORS
 from .preset_paths import (DEFAULTS_ID, load_params, preset_enum_items, user_preset_dir,
                            user_preset_enum_items)
-
-# What a failed build can raise that is the user's input, not our bug: reported, not raised.
-USER_ERRORS = (ParameterError, TreeTooLargeError, ValueError, OSError)
 
 
 def draw_parameter_sections(layout, holder, id_prefix):
@@ -91,12 +90,10 @@ class _ActiveTreeOperator:
 
 
 def regenerate(operator, context, arm_ob) -> set:
-    settings = arm_ob.treegen
-    try:
-        build.regenerate_tree(context, arm_ob, params_from(settings))
-    except USER_ERRORS as err:
-        settings.last_error = str(err)
-        operator.report({'ERROR'}, f"Tree kept as it was: {err}")
+    """One rebuild from the tree's parameters (the operator's undo step records it)."""
+    error = live.regrow(context, arm_ob)
+    if error is not None:
+        operator.report({'ERROR'}, f"Tree kept as it was: {error}")
         return {'CANCELLED'}
     return {'FINISHED'}
 
@@ -122,10 +119,12 @@ class OBJECT_OT_treegen_new_seed(_ActiveTreeOperator, bpy.types.Operator):
     def execute(self, context):
         arm_ob = context.active_object
         previous = arm_ob.treegen.seed
-        arm_ob.treegen.seed = random.SystemRandom().randint(1, 2**31 - 1)
+        with updates_muted():  # one rebuild, below, not one more for the seed's change
+            arm_ob.treegen.seed = random.SystemRandom().randint(1, 2**31 - 1)
         result = regenerate(self, context, arm_ob)
         if result == {'CANCELLED'}:
-            arm_ob.treegen.seed = previous
+            with updates_muted():
+                arm_ob.treegen.seed = previous
         return result
 
 
@@ -158,7 +157,7 @@ class OBJECT_OT_treegen_load_preset(_ActiveTreeOperator, bpy.types.Operator):
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
         before = params_from(arm_ob.treegen)
-        params_into(arm_ob.treegen, params)
+        params_into(arm_ob.treegen, params)  # muted: one rebuild, below, not one per field
         result = regenerate(self, context, arm_ob)
         if result == {'CANCELLED'}:
             params_into(arm_ob.treegen, before)

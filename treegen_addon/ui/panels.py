@@ -5,6 +5,7 @@ from __future__ import annotations
 import bpy
 
 from ..blender import build
+from . import live
 from .operators import draw_parameter_sections
 
 STAT_ROWS = (("Nodes", "nodes"), ("Branches", "branches"), ("Bones", "bones"),
@@ -28,6 +29,11 @@ class VIEW3D_PT_treegen(bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("object.treegen_regenerate", text="Regenerate", icon='FILE_REFRESH')
         row.operator("object.treegen_new_seed", text="New Seed", icon='RNDCURVE')
+        layout.prop(settings, "auto_regenerate")
+        waiting = live.pending(ob)
+        if waiting is not None:
+            layout.label(text=f"Rebuild pending ({live.label_of(settings, waiting.name)})",
+                         icon='TIME')
         layout.prop(settings, "seed", text="Seed in use")
         if settings.last_error:
             box = layout.box()
