@@ -78,6 +78,18 @@ CHILD = textwrap.dedent(r'''
             for ob in bpy.data.objects}
         facts["active"] = bpy.context.active_object.name
 
+        # Live editing reads its threshold from the add-on preferences of the install.
+        live = importlib.import_module(module + ".treegen_addon.ui.live")
+        prefs = bpy.context.preferences.addons[module].preferences
+        facts["live threshold"] = prefs.live_rebuild_threshold
+        prefs.live_rebuild_threshold = 30.0  # the first (cold) build may pass 0.1 s
+        tree = bpy.context.active_object
+        bones = len(tree.data.bones)
+        tree.treegen.max_iteration_count = 12
+        facts["live edit"] = {"threshold read": live.threshold_seconds(),
+                              "pending": live.pending(tree) is not None,
+                              "rebuilt": len(tree.data.bones) != bones}
+
         facts["save_preset"] = sorted(bpy.ops.object.treegen_save_preset(name="zip_test"))
         facts["user presets on disk"] = sorted(os.listdir(preset_paths.user_preset_dir()))
 
@@ -177,6 +189,12 @@ def test_add_tree_from_the_installed_extension(installed):
     assert objects["Tree_Mesh"] == {"type": "MESH", "parent": "Tree", "bones": None,
                                     "is_tree": None}
     assert installed["active"] == "Tree"
+
+
+def test_live_editing_uses_the_installed_extensions_preferences(installed):
+    assert installed["live threshold"] == pytest.approx(0.1)
+    assert installed["live edit"] == {"threshold read": 30.0, "pending": False,
+                                      "rebuilt": True}
 
 
 def test_presets_of_the_installed_extension(installed, built_zip):

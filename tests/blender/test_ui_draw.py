@@ -101,3 +101,26 @@ def test_n_panel_offers_add_tree_without_a_tree(scene):
     cls.draw(Holder(cls, RecordingLayout(log)), bpy.context)
     assert ("operator", "object.treegen_add") in log
     assert not drawn_props(log)
+
+
+def test_n_panel_shows_auto_regenerate_and_a_pending_rebuild(scene, monkeypatch):
+    from treegen_addon.ui import live
+    assert bpy.ops.object.treegen_add(seed=2) == {'FINISHED'}
+    arm_ob = bpy.context.active_object
+    cls = panels.VIEW3D_PT_treegen
+
+    def labels():
+        log = []
+        cls.draw(Holder(cls, RecordingLayout(log)), bpy.context)
+        assert "auto_regenerate" in drawn_props(log)
+        return [text for kind, text in log if kind == "label"]
+
+    assert not any(text.startswith("Rebuild pending") for text in labels())
+    monkeypatch.setattr(live, "DEFAULT_THRESHOLD_SECONDS", 0.0)  # a slow tree
+    try:
+        arm_ob.treegen.max_iteration_count = 12
+        assert "Rebuild pending (Max Iteration Count)" in labels()
+        live.tick(now=live.clock() + live.SETTLE_SECONDS + 1)
+        assert not any(text.startswith("Rebuild pending") for text in labels())
+    finally:
+        live.cancel_all()
