@@ -292,3 +292,14 @@ def test_threshold_defaults_without_add_on_preferences():
     # A source checkout is not an add-on Blender knows, so it has no preferences.
     assert live.classes == ()
     assert live.threshold_seconds() == live.DEFAULT_THRESHOLD_SECONDS == 0.1
+
+
+@pytest.mark.parametrize("event", ["undo_post", "redo_post", "load_post"])
+def test_undo_redo_and_loading_drop_a_pending_rebuild(tree, slow, rebuilds, undo_steps, event):
+    tree.treegen.max_iteration_count = 12
+    handlers = getattr(bpy.app.handlers, event)
+    assert live.forget_pending in handlers
+    live.forget_pending(bpy.context.scene, None)  # what Blender calls after the event
+    assert live.pending(tree) is None and not bpy.app.timers.is_registered(live.tick)
+    assert live.tick(now=live.clock() + LATER) is None
+    assert rebuilds == [] and undo_steps == []

@@ -12,7 +12,8 @@ tree in place, exactly as Regenerate does, while the tree's *Auto-Regenerate* is
   callback) rebuilds the tree once from the values it has then and pushes one undo step
   named after the parameter changed last. Until then :func:`pending` tells the panel.
   Nothing is lost: the last value is always the one built. A tree that cannot be built just
-  now (Edit Mode, not in a window's view layer) stays pending until it can.
+  now (Edit Mode, not in a window's view layer) stays pending until it can. Undo, redo and
+  loading a file drop what is pending (the values it waited for are gone).
 
 Blender only runs timers from its event loop (never under the bpy module in background
 mode), so tests call :func:`tick` themselves, with ``now`` past the due time.
@@ -207,10 +208,26 @@ def _redraw_sidebars():
                 area.tag_redraw()
 
 
+@bpy.app.handlers.persistent
+def forget_pending(*_args):
+    """After undo, redo or loading a file the values a rebuild was waiting for are gone, and
+    a rebuild then would push an undo step that throws the redo history away."""
+    cancel_all()
+
+
+_HANDLERS = ("undo_post", "redo_post", "load_post")
+
+
 def register():
     properties.set_parameter_listener(parameter_changed)
+    for name in _HANDLERS:
+        getattr(bpy.app.handlers, name).append(forget_pending)
 
 
 def unregister():
+    for name in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if forget_pending in handlers:
+            handlers.remove(forget_pending)
     properties.set_parameter_listener(None)
     cancel_all()
