@@ -3,7 +3,7 @@ Blender's own floor for data of the same size, measured in the same run.
 
 Run with a bpy venv's python from the repository root (``make bench``, ``make bench-huge``)::
 
-    python bench/bench.py                  # W-default (seeds 1-20) and W-large (seeds 1-5)
+    python bench/bench.py                  # W-default (seeds 1-20), W-large and W-shape (1-5)
     python bench/bench.py --huge           # W-huge only (seed 1); merges into out/bench.json
     python bench/bench.py --quick          # W-default, 2 seeds (the smoke test)
     python bench/bench.py --profile W-large  # cProfile of one operator call, top functions
@@ -92,13 +92,21 @@ LARGE = dict(max_iteration_count=40, two_split_chance=30.0, three_split_chance=8
 HUGE = dict(max_iteration_count=60, two_split_chance=40.0, three_split_chance=10.0,
             four_split_chance=3.0, frond_create_chance=80.0, min_frond_create_iteration=10,
             min_split_size=0.02, branch_resolution=12, root_dimensions=(0.6, 0.6, 0.3))
+# W-large with every growth control beyond the chapter switched on: its core cost per node
+# is held against W-large's (the chapter's model) in the report.
+SHAPE = dict(LARGE, gravity=15.0, length_ratio_1=0.6, length_ratio_2=0.7,
+             split_chance_by_order=0.8, crown_shape="conical", branch_placement="whorl",
+             whorl_branches=3, dominant_trunk=True, base_flare=0.5, leaf_cards=2,
+             leaf_orientation="upward", two_split_chance=45.0)
 WORKLOADS = {
     "W-default": dict(params={}, seeds=list(range(1, 21)), warm=True),
     # The glTF export of a W-large tree takes seconds, so it is timed on one tree: the seed
     # whose tree has the median node count.
     "W-large": dict(params=LARGE, seeds=list(range(1, 6)), warm=False, export="median"),
     "W-huge": dict(params=HUGE, seeds=[1], warm=False, export="median"),
+    "W-shape": dict(params=SHAPE, seeds=list(range(1, 6)), warm=False),
 }
+SHAPE_PER_NODE_LIMIT = 1.5   # W-shape's core cost per node over W-large's
 COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
 # Targets on bpy 5.0.1, 2 cores: (workload, name, stage or "ratio", limit).
 TARGETS = [
@@ -729,7 +737,7 @@ def main(argv=None) -> int:
     elif args.quick:
         names = ["W-default"]
     else:
-        names = ["W-default", "W-large"]
+        names = ["W-default", "W-large", "W-shape"]
     limit = 2 if args.quick and not args.seeds else args.seeds
 
     def log(msg):
@@ -754,6 +762,12 @@ def main(argv=None) -> int:
             merge_json(out_dir / "bench.json", entries)
         print(table(entry, scale))
         print()
+    shape = next((e for e in merged if e["workload"] == "W-shape"), None)
+    if shape is not None and large is not None:
+        ratio = (shape["stages"]["core_total"]["per_node_median"]
+                 / large["stages"]["core_total"]["per_node_median"])
+        print(f"target W-shape core per node <= {SHAPE_PER_NODE_LIMIT}x W-large's: {ratio:.2f}x "
+              f"-> {'MET' if ratio <= SHAPE_PER_NODE_LIMIT else 'MISSED'}")
     print(f"wrote {out_dir / 'bench.json'} in {perf() - started:.0f} s")
     return 0
 

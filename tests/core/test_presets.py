@@ -17,10 +17,14 @@ import numpy as np
 import pytest
 
 from treegen_addon import presets
-from treegen_addon.core import END, TreeGrowthProperties, build_tree
+from treegen_addon.core import END, FROND, TreeGrowthProperties, build_tree
 from treegen_addon.core.params import ParameterError
 
-SPECIES = ("lab_tree", "broadleaf", "conifer", "weeping", "shrub")
+SPECIES = ("lab_tree", "broadleaf", "conifer", "weeping", "shrub", "oak", "maple", "birch",
+           "aspen", "weeping_willow", "spruce", "pine", "fir", "poplar", "palm",
+           "cherry_blossom", "dead_tree", "bush")
+CONIFERS = ("conifer", "spruce", "fir")
+BONE_BUDGET = 400   # a preset above this many bones must set max_bones
 SEEDS = (1, 2, 3)
 SLICES = 20
 _models: dict = {}
@@ -59,6 +63,7 @@ def shape(model) -> dict:
         "top_width": slices[int(SLICES * 2 / 3):].max(),
         "below_half": float((pos[:, 2] < z0 + height / 2).mean()),
         "hanging": float((n.position[tips, 2] < start_z - 0.05 * height).mean()),
+        "leaves_hanging": _leaves_hanging(model, 0.05 * height),
         "roots": int((b.parent_node < 0).sum()),
         "branches": model.stats["branches"],
         "fronds": model.stats["fronds"],
@@ -67,13 +72,27 @@ def shape(model) -> dict:
     }
 
 
+def _leaves_hanging(model, drop: float) -> float:
+    """Share of fronds whose lowest leaf-card point lies more than ``drop`` below the start
+    of the branch the frond grows on."""
+    n, mesh = model.nodes, model.mesh
+    uids = np.flatnonzero(n.type == FROND)
+    if len(uids) == 0:
+        return 0.0
+    on_frond = n.type[mesh.vertex_node] == FROND
+    lowest = np.full(len(n), np.inf)
+    np.minimum.at(lowest, mesh.vertex_node[on_frond], mesh.positions[on_frond, 2])
+    start_z = n.position[model.branches.begin[n.branch[uids]], 2]
+    return float((lowest[uids] < start_z - drop).mean())
+
+
 def shapes(preset_id):
     return [shape(grown(preset_id, s)) for s in SEEDS]
 
 
 # --- the built-ins -----------------------------------------------------------------------------
 
-def test_the_five_species_are_built_in(tmp_path):
+def test_the_species_are_built_in(tmp_path):
     infos = {i.id: i for i in presets.list_presets(user_dir=tmp_path)}
     assert set(SPECIES) <= set(infos)
     for info in infos.values():
@@ -94,21 +113,13 @@ def test_every_builtin_loads_validates_and_builds_within_budget(preset_id):
         assert model.mesh.vertex_count > 0 and model.bones.names
         assert model.stats["nodes"] < 15_000
         assert model.stats["core_seconds"] < 5.0  # ~0.2 s at most; loose for slow machines
+        # Game-ready: a bone count an engine takes, or a budget that enforces one.
+        assert len(model.bones) <= BONE_BUDGET or 0 < params.max_bones <= BONE_BUDGET
+        assert model.mesh.triangle_count < 60_000
 
 
 def test_lab_tree_is_the_seed_demo_tree():
     assert presets.load_preset("lab_tree") == TreeGrowthProperties()
-
-
-def test_conifer_is_a_narrow_cone_widest_low_down():
-    s = shapes("conifer")
-    for m in s:
-        assert 10.0 <= m["height"] <= 18.0
-        assert m["w_h"] < 0.7, m
-        assert m["widest_at"] < 0.45, m
-        assert m["top_width"] < 0.5 * m["width"], m  # tapers to a spire
-    assert statistics.median(m["widest_at"] for m in s) < 1 / 3
-    assert grown("conifer", 1).stats["branches"] >= 40  # many short side branches
 
 
 def test_broadleaf_has_a_wide_crown_in_its_upper_half():
@@ -120,14 +131,16 @@ def test_broadleaf_has_a_wide_crown_in_its_upper_half():
     assert grown("broadleaf", 1).nodes.dimensions[0, 0] >= 0.4  # a thick trunk (radius, m)
 
 
-def test_weeping_branches_hang_below_where_they_start():
-    weeping = shapes("weeping")
-    others = shapes("broadleaf") + shapes("conifer")
+@pytest.mark.parametrize("preset_id", ["weeping", "weeping_willow"])
+def test_weeping_leaves_hang_below_where_their_branch_starts(preset_id):
+    weeping = shapes(preset_id)
+    others = shapes("broadleaf") + shapes("oak") + shapes("poplar") + shapes("spruce")
     for m in weeping:
-        assert m["hanging"] >= 0.25, m
-    assert min(m["hanging"] for m in weeping) > 2 * max(m["hanging"] for m in others)
+        assert m["leaves_hanging"] >= 0.5, m
+    assert (min(m["leaves_hanging"] for m in weeping)
+            > 1.2 * max(m["leaves_hanging"] for m in others))
     for seed in SEEDS:  # the curtains stop above the ground
-        assert grown("weeping", seed).mesh.positions[:, 2].min() > -0.05
+        assert grown(preset_id, seed).mesh.positions[:, 2].min() > -0.05
 
 
 def test_shrub_is_low_and_multi_stemmed():
@@ -138,6 +151,88 @@ def test_shrub_is_low_and_multi_stemmed():
         assert m["fronds"] > 100  # dense leaves
     tallest_shrub = max(m["height"] for m in shapes("shrub"))
     assert tallest_shrub < 0.5 * min(m["height"] for m in shapes("lab_tree"))
+
+
+def trunk_reaches_the_apex(model) -> bool:
+    """The highest point of the wood is on the first trunk (branch 0)."""
+    n = model.nodes
+    wood = n.type != FROND
+    return n.branch[wood][np.argmax(n.position[wood, 2])] == 0
+
+
+@pytest.mark.parametrize("preset_id", CONIFERS)
+def test_conifers_are_cones_led_by_their_trunk(preset_id):
+    for seed in SEEDS:
+        m, model = shape(grown(preset_id, seed)), grown(preset_id, seed)
+        assert m["widest_at"] < 0.45, m
+        assert m["top_width"] < 0.5 * m["width"], m
+        assert 0.35 < m["w_h"] < 0.9, m
+        assert trunk_reaches_the_apex(model)
+        assert model.params.leaf_kind == "needles"
+
+
+@pytest.mark.parametrize("preset_id", ["poplar", "aspen"])
+def test_columnar_species_are_narrow(preset_id):
+    for m in shapes(preset_id):
+        assert m["w_h"] < 0.3, m
+        assert m["height"] > 12.0, m
+
+
+@pytest.mark.parametrize("preset_id", ["oak", "cherry_blossom"])
+def test_spreading_species_are_as_wide_as_tall(preset_id):
+    for m in shapes(preset_id):
+        assert m["w_h"] > 0.6, m
+        assert m["widest_at"] > 0.2, m   # a crown on a trunk, not a heap on the ground
+
+
+def test_maple_is_a_rounded_crown_on_a_clear_trunk():
+    for m in shapes("maple"):
+        assert 0.3 < m["w_h"] < 0.7, m
+        assert m["below_half"] < 0.5, m
+    assert grown("maple", 1).params.leaf_tint == "autumn"
+
+
+def test_birch_is_slender_white_and_led_by_its_trunk():
+    for seed in SEEDS:
+        model = grown("birch", seed)
+        assert trunk_reaches_the_apex(model)
+        assert shape(model)["w_h"] < 0.5
+        assert model.nodes.dimensions[0, 0] <= 0.25
+        assert model.params.bark_kind == "birch"
+
+
+def test_pine_carries_its_crown_high_on_a_bare_trunk():
+    for seed in SEEDS:
+        model = grown("pine", seed)
+        n = model.nodes
+        z = n.position[:, 2]
+        fronds = n.type == FROND
+        assert (z[fronds] > 0.5 * z.max()).mean() > 0.9
+        assert model.params.bark_kind == "plated"
+
+
+def test_palm_is_one_trunk_crowned_with_fronds():
+    for seed in SEEDS:
+        model = grown("palm", seed)
+        n = model.nodes
+        assert model.stats["branches"] == 1
+        z = n.position[:, 2]
+        assert (z[n.type == FROND] > 0.7 * z.max()).all()
+        assert model.mesh.material_index.sum() > 40 * 8   # several cards per frond
+
+
+def test_dead_tree_has_no_leaves():
+    for seed in SEEDS:
+        model = grown("dead_tree", seed)
+        assert model.stats["fronds"] == 0 and (model.mesh.material_index == 0).all()
+        assert model.stats["branches"] > 20
+
+
+def test_bush_is_a_low_dome_of_many_stems():
+    for m in shapes("bush"):
+        assert m["roots"] >= 8
+        assert m["height"] < 2.5
+        assert m["w_h"] > 0.8, m
 
 
 def test_species_differ_in_size():

@@ -337,12 +337,14 @@ def test_leaf_scale_scales_cards():
 
 @pytest.mark.parametrize("orientation", ["hanging", "upward", "along"])
 def test_leaf_orientation(orientation):
-    m = tree(3, leaf_orientation=orientation)
+    m = tree(3, leaf_orientation=orientation, frond_max_size=(1.0, 1.0, 6.0),
+             frond_min_size=(0.5, 0.5, 4.0))
     cards, uids = _frond_cards(m)
     axis = _card_axis(cards[:, 0])
     n = m.nodes
     if orientation == "hanging":
         assert np.allclose(axis, [0.0, 0.0, -1.0], atol=1e-5)
+        assert cards[..., 2].min() > -1e-5   # curtains stop at the ground
     elif orientation == "upward":
         assert np.allclose(axis[:, 2], 0.0, atol=1e-5)
         # The first quad (along right) lies flat: all four corners at one height.

@@ -54,6 +54,14 @@ def _oriented(nodes: Nodes, uids: np.ndarray, orientation: str) -> tuple:
     return right, np.cross(axis, right), axis
 
 
+def above_ground(nodes: Nodes, uids: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Hanging cards shortened so they end above the ground (z = 0, where the trunk
+    stands): a card's height is at most its frond's height above the ground."""
+    out = size.copy()
+    out[:, 2] = np.minimum(size[:, 2], np.maximum(nodes.position[uids, 2], 0.0))
+    return out
+
+
 def _level(v: np.ndarray, fallback) -> np.ndarray:
     """v with its vertical part removed, normalised; where v is (nearly) vertical, the
     fallback's row (or world X when there is none)."""

@@ -236,7 +236,8 @@ class _Grower:
 
     def droop(self, uid: int, order: int, length: float):
         """Gravity on a continuation (beyond the chapter, see shape.py)."""
-        d = self.shape.droop(self.dir[uid], order, length, self.dims[uid][0])
+        d = self.shape.droop(self.dir[uid], order, length, self.dims[uid][0],
+                             self.pos[uid][2], self.dims[uid][2])
         if d is not self.dir[uid]:
             self.dir[uid] = d
             self.right[uid] = _orthonormal_right(d, self.right[uid])

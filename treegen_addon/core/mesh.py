@@ -262,6 +262,8 @@ def _fronds(nodes, uids, vstart, fstart, p, positions, triangles, corner_uv):
     size = frond_sizes(nodes, uids, p)
     if p.leaf_scale != 1.0:
         size = size * p.leaf_scale
+    if p.leaf_orientation == "hanging":
+        size = foliage.above_ground(nodes, uids, size)
     side_len = np.where(_FROND_ALONG_ORTHO[None, :], size[:, 1:2], size[:, 0:1])
     for card, (right, ortho, axis) in enumerate(foliage.card_frames(nodes, uids, p)):
         right, ortho, axis = right[:, None, :], ortho[:, None, :], axis[:, None, :]
@@ -269,6 +271,8 @@ def _fronds(nodes, uids, vstart, fstart, p, positions, triangles, corner_uv):
         verts = (nodes.position[uids][:, None, :]
                  + side_axis * (side_len * _FROND_SIDE)[:, :, None]
                  + axis * (size[:, 2:3] * _FROND_UP)[:, :, None])
+        if p.leaf_orientation == "hanging":
+            verts[..., 2] = np.maximum(verts[..., 2], 0.0)   # resting on the ground
         first_vertex = vstart[uids] + card * FROND_VERTS
         positions[first_vertex[:, None] + np.arange(FROND_VERTS)] = verts
         fidx = (fstart[uids] + card * FROND_TRIS)[:, None] + np.arange(FROND_TRIS)

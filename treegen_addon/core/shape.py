@@ -134,16 +134,21 @@ class Shape:
         return self.p.split_chance_by_order ** order
 
     # -- gravity -----------------------------------------------------------------------
-    def droop(self, direction: tuple, order: int, length: float, radius: float) -> tuple:
+    def droop(self, direction: tuple, order: int, length: float, radius: float,
+              height: float, next_length: float) -> tuple:
         """``direction`` turned toward the ground by gravity x length x thinness degrees
         (toward the sky for negative gravity), stopping at straight down (up). The trunk
-        (order 0) and wood as thick as the trunk's root are not bent."""
+        (order 0) and wood as thick as the trunk's root are not bent. A node at ``height``
+        whose next segment (``next_length``) would end under the ground grows level."""
         if self.gravity == 0.0 or order == 0:
             return direction
         thinness = max(0.0, 1.0 - radius / self.root_radius)
         angle = abs(self.gravity) * length * thinness
         target = DOWN if self.gravity > 0 else UP
-        return turn_toward(direction, target, angle)
+        d = turn_toward(direction, target, angle)
+        if d[2] < 0.0 and height + d[2] * next_length < 0.0:
+            d = _unit((d[0], d[1], 0.0)) if (d[0] or d[1]) else direction
+        return d
 
 
 def turn_toward(direction: tuple, target: tuple, angle_deg: float) -> tuple:
