@@ -1,12 +1,22 @@
-"""Write docs/parameters.md from the parameter dataclass."""
+"""Write docs/parameters.md from the parameter dataclass, and docs/index.md's preset gallery
+from the built-in presets."""
 
 import pathlib
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
+from treegen_addon import presets  # noqa: E402
+from treegen_addon.core import gallery  # noqa: E402
 from treegen_addon.core.param_docs import render  # noqa: E402
 
-target = pathlib.Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+target = ROOT / "docs" / "parameters.md"
 target.write_text(render(), encoding="utf-8")
 print(f"wrote {target}")
+
+index = ROOT / "docs" / "index.md"
+infos = gallery.ordered(presets.list_presets(user_dir=ROOT / "docs" / "no-user-presets"))
+block = gallery.render(gallery.entries(infos, presets.load_preset))
+index.write_text(gallery.replace_block(index.read_text(encoding="utf-8"), block), encoding="utf-8")
+print(f"wrote the gallery of {index}")

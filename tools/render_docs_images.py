@@ -10,6 +10,8 @@ world, lit by a sun, and the tree stands on a shadow catcher so only its shadow 
 
 Besides one picture per preset (``preset_<id>.png``):
 
+* ``species.png``: a contact sheet of every preset's side view (read back from the preset
+  pictures, so it is made after them);
 * ``wind_strip.png``: one tree at four moments of its wind loop, side by side, seen from the
   side (the camera looks along X, across the default +Y wind), with a faint line at each
   frame's rest-pose trunk top so the sway reads against it;
@@ -42,6 +44,7 @@ from mathutils import Vector  # noqa: E402
 import treegen_addon  # noqa: E402
 from treegen_addon import presets  # noqa: E402
 from treegen_addon.blender import build, preview  # noqa: E402
+from treegen_addon.core import gallery  # noqa: E402
 
 BACKGROUND = (0.42, 0.42, 0.42)     # linear grey of the world (lights the tree too)
 SIZE = (360, 480)                   # preset pictures, portrait
@@ -56,6 +59,7 @@ SENSOR_MM = 24.0                    # sensor height (sensor_fit VERTICAL)
 # 50 mm on a 24 mm sensor), so the horizon is above the frame.
 ELEVATION = 15.0
 HIGH_ELEVATION = 45.0               # the second view of each preset, from above
+SHEET_COLUMNS = 6
 MARGIN = 0.06                       # fraction of the half frame kept free on each side
 BONE_COLOURS = ((1.0, 0.45, 0.05), (0.1, 0.75, 1.0), (1.0, 0.9, 0.1), (1.0, 0.2, 0.55))
 
@@ -205,6 +209,35 @@ def render_preset(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
     s = model.stats
     return (f"{target.name}: {s['bones']} bones, {s['vertices']} vertices, "
             f"{s['triangles']} triangles, {s['fronds']} fronds")
+
+
+def render_species_sheet(_preset_id: str, out: Path, tmp: Path, samples: int) -> str:
+    """``species.png``: the side view of every built-in preset's picture (already rendered
+    into ``out``), at half size, in rows of SHEET_COLUMNS, in the gallery's order."""
+    tiles = []
+    for preset_id in gallery.ORDER:
+        side = load_png(out / f"preset_{preset_id}.png")[:, :SIZE[0], :3]
+        h, w = side.shape[0] // 2 * 2, side.shape[1] // 2 * 2
+        side = side[:h, :w]
+        tiles.append((side[0::2, 0::2] + side[1::2, 0::2] + side[0::2, 1::2]
+                      + side[1::2, 1::2]) / 4.0)
+    blank = np.full_like(tiles[0], 0.25)
+    while len(tiles) % SHEET_COLUMNS:
+        tiles.append(blank)
+    gap_v = np.full((tiles[0].shape[0], 2, 3), 0.25, np.float32)
+    rows = []
+    for i in range(0, len(tiles), SHEET_COLUMNS):
+        row = tiles[i]
+        for tile in tiles[i + 1:i + SHEET_COLUMNS]:
+            row = np.concatenate([row, gap_v, tile], axis=1)
+        rows.append(row)
+    gap_h = np.full((2, rows[0].shape[1], 3), 0.25, np.float32)
+    sheet = rows[0]
+    for row in rows[1:]:
+        sheet = np.concatenate([sheet, gap_h, row], axis=0)
+    target = out / "species.png"
+    write_png(target, sheet)
+    return f"{target.name}: {len(gallery.ORDER)} species in rows of {SHEET_COLUMNS}"
 
 
 def render_wind_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
@@ -361,7 +394,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(ROOT / "docs" / "images"))
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--only", default="",
-                        help="comma list of pictures: preset_<id>, wind_strip, rig")
+                        help="comma list of pictures: preset_<id>, species, wind_strip, rig")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -371,7 +404,8 @@ def main(argv=None) -> int:
     jobs = [(f"preset_{info.id}", render_preset, info.id)
             for info in presets.list_presets(user_dir=tempfile.gettempdir() + "/treegen-none")
             if info.builtin]
-    jobs += [("wind_strip", render_wind_strip, WIND_TREE), ("rig", render_rig, RIG_TREE)]
+    jobs += [("species", render_species_sheet, None), ("wind_strip", render_wind_strip, WIND_TREE),
+             ("rig", render_rig, RIG_TREE)]
     started = time.perf_counter()
     try:
         with tempfile.TemporaryDirectory(prefix="treegen-docs-") as tmp:
