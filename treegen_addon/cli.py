@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 
 from . import presets
+from .core.numbers import json_params, number_text
 from .core.params import (ParameterError, TreeGrowthProperties, field_infos, field_kind,
                           range_text)
 from .files import atomic_write
@@ -81,15 +82,10 @@ def _default_text(f) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, tuple):
-        return ",".join(_number_text(c) for c in value)
-    if isinstance(value, float):
-        return _number_text(value)
-    return repr(value) if isinstance(value, str) else str(value)
-
-
-def _number_text(x) -> str:
-    return repr(float(x)) if isinstance(x, float) and not float(x).is_integer() else str(
-        int(x) if isinstance(x, float) else x)
+        return ",".join(number_text(c) for c in value)
+    if isinstance(value, (int, float)):
+        return number_text(value)
+    return repr(value)
 
 
 def _field_help(f) -> str:
@@ -707,7 +703,7 @@ def write_manifest(plan: Plan, results: list, seconds: float, interrupted: bool,
         for key in ("error", "log_tail"):
             if key in r:
                 entry[key] = r[key]
-        entry["params"] = r["params"]
+        entry["params"] = json_params(r["params"])
         if "counts" in r:
             entry["counts"] = r["counts"]
         entry["bytes"] = sum(f.get("bytes", 0) for f in r["files"])

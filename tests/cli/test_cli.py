@@ -448,6 +448,27 @@ def test_a_failing_tree_gives_status_1_and_the_others_are_written(tmp_path):
     assert failed["seed"] == big and failed["error"]
 
 
+def test_values_print_without_float32_noise(tmp_path):
+    # A parameter file saved from single-precision values (Blender properties are 32-bit):
+    # messages and the manifest print the shortest decimal that reads back the same.
+    noisy = struct.unpack("f", struct.pack("f", 0.08))[0]
+    assert repr(noisy) == "0.07999999821186066"
+    (tmp_path / "p.json").write_text(json.dumps({"min_split_size": noisy, "max_nodes": 10}))
+    manifest = tmp_path / "m.json"
+    proc = treegen("generate", "--params", tmp_path / "p.json", "--out", tmp_path / "o",
+                   "--manifest", manifest, *SMALL)
+    assert proc.returncode == 1, proc.stderr
+    assert "max_nodes=10 nodes" in proc.stderr and "min_split_size=0.08," in proc.stderr
+    assert "0.0799999" not in proc.stderr
+    text = manifest.read_text()
+    assert "0.0799999" not in text
+    (tree,) = json.loads(text)["trees"]
+    assert tree["params"]["min_split_size"] == 0.08
+    proc = treegen("generate", "--set", "min_split_size=0.3", "--set", "max_split_size=0.2")
+    assert proc.returncode == 2
+    assert "min_split_size (0.3) must not exceed max_split_size (0.2)" in proc.stderr
+
+
 BAD_PARAMS = {
     "unknown key": ('{"max_iteration_count": 12, "leaf_colour": 3}', "leaf_colour"),
     "wrong type": ('{"max_iteration_count": "twelve"}', "max_iteration_count"),

@@ -21,6 +21,7 @@ import random
 import numpy as np
 
 from .model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_ancestor
+from .numbers import number_text
 from .params import TreeGrowthProperties
 
 # New branches start this many taper steps thinner than their parent (seed fStepScale):
@@ -270,13 +271,14 @@ def _orthonormal_right(direction, right):
 
 
 def _explosion_message(p: TreeGrowthProperties) -> str:
-    return (f"the tree would have more than max_nodes={p.max_nodes} nodes; it grows from "
-            f"max_iteration_count={p.max_iteration_count}, split chances "
-            f"two/three/four_split_chance={p.two_split_chance}/{p.three_split_chance}/"
-            f"{p.four_split_chance}, the split window min/max_split_iteration="
-            f"{p.min_split_iteration}/{p.max_split_iteration}, min_split_size="
-            f"{p.min_split_size}, initial_branch_count={p.initial_branch_count} and "
-            f"frond_create_chance={p.frond_create_chance}: lower those or raise max_nodes")
+    t = number_text
+    return (f"the tree would have more than max_nodes={t(p.max_nodes)} nodes; it grows from "
+            f"max_iteration_count={t(p.max_iteration_count)}, split chances "
+            f"two/three/four_split_chance={t(p.two_split_chance)}/{t(p.three_split_chance)}/"
+            f"{t(p.four_split_chance)}, the split window min/max_split_iteration="
+            f"{t(p.min_split_iteration)}/{t(p.max_split_iteration)}, min_split_size="
+            f"{t(p.min_split_size)}, initial_branch_count={t(p.initial_branch_count)} and "
+            f"frond_create_chance={t(p.frond_create_chance)}: lower those or raise max_nodes")
 
 
 def grow(p: TreeGrowthProperties, seed: int) -> tuple[Nodes, Branches]:

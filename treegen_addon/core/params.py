@@ -18,6 +18,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from .numbers import value_text
+
 # UI sections, in drawing order (the redo panel and the N-panel draw one sub-panel each).
 SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Wind",
             "Materials", "Limits")
@@ -444,7 +446,8 @@ def _range_problems(p: TreeGrowthProperties) -> list[str]:
             continue
         lo, hi = f.metadata["min"], f.metadata["max"]
         if (lo is not None and min(comps) < lo) or (hi is not None and max(comps) > hi):
-            problems.append(f"{f.name}: {value!r} is outside the allowed range {range_text(f)}")
+            problems.append(f"{f.name}: {value_text(value)} is outside the allowed range "
+                            f"{range_text(f)}")
     return problems
 
 
@@ -455,24 +458,25 @@ def _length(v) -> float:
 def _relation_problems(p: TreeGrowthProperties) -> list[str]:
     """Checks between fields; skipped for fields that already failed their own range."""
     problems = []
+    t = value_text
     try:
         if p.min_split_iteration > p.max_split_iteration:
-            problems.append(f"min_split_iteration ({p.min_split_iteration}) must not exceed "
-                            f"max_split_iteration ({p.max_split_iteration})")
+            problems.append(f"min_split_iteration ({t(p.min_split_iteration)}) must not "
+                            f"exceed max_split_iteration ({t(p.max_split_iteration)})")
         if p.min_split_size > p.max_split_size:
-            problems.append(f"min_split_size ({p.min_split_size}) must not exceed "
-                            f"max_split_size ({p.max_split_size})")
+            problems.append(f"min_split_size ({t(p.min_split_size)}) must not exceed "
+                            f"max_split_size ({t(p.max_split_size)})")
         for group in ("segment", "split"):
             lo = getattr(p, f"{group}_deviation_min_cone")
             hi = getattr(p, f"{group}_deviation_max_cone")
             if lo > hi:
-                problems.append(f"{group}_deviation_min_cone ({lo}) must not exceed "
-                                f"{group}_deviation_max_cone ({hi})")
+                problems.append(f"{group}_deviation_min_cone ({t(lo)}) must not exceed "
+                                f"{group}_deviation_max_cone ({t(hi)})")
         if any(a > b for a, b in zip(p.frond_min_size, p.frond_max_size)):
-            problems.append(f"frond_min_size {tuple(p.frond_min_size)} must not exceed "
-                            f"frond_max_size {tuple(p.frond_max_size)} in any component")
+            problems.append(f"frond_min_size {t(p.frond_min_size)} must not exceed "
+                            f"frond_max_size {t(p.frond_max_size)} in any component")
         if p.root_dimensions[0] <= 0 or p.root_dimensions[1] <= 0 or p.root_dimensions[2] <= 0:
-            problems.append(f"root_dimensions {tuple(p.root_dimensions)}: all three must be "
+            problems.append(f"root_dimensions {t(p.root_dimensions)}: all three must be "
                             "greater than 0 m")
         if _length(p.initial_direction) < 1e-9:
             problems.append("initial_direction: must not be the zero vector")
@@ -480,8 +484,8 @@ def _relation_problems(p: TreeGrowthProperties) -> list[str]:
             problems.append("growth_dir: must not be the zero vector while "
                             "segdev_growth_dir_weight is above 0")
         if 0 < p.max_bones < p.initial_branch_count:
-            problems.append(f"max_bones ({p.max_bones}) must be 0 (no limit) or at least "
-                            f"initial_branch_count ({p.initial_branch_count}): every trunk "
+            problems.append(f"max_bones ({t(p.max_bones)}) must be 0 (no limit) or at least "
+                            f"initial_branch_count ({t(p.initial_branch_count)}): every trunk "
                             "keeps its root bone")
         if p.lod > 0 and p.one_object_per_branch:
             problems.append("lod: levels of detail need the single mesh; switch "
@@ -491,7 +495,7 @@ def _relation_problems(p: TreeGrowthProperties) -> list[str]:
         if wl < 1e-9:
             problems.append("wind_direction: must not be the zero vector")
         elif math.hypot(w[0], w[1]) / wl < 1e-6:
-            problems.append(f"wind_direction {tuple(w)}: must not be vertical (parallel to up, "
+            problems.append(f"wind_direction {t(w)}: must not be vertical (parallel to up, "
                             "the sway axis up x wind would be undefined)")
     except (TypeError, IndexError):
         pass  # a type or length problem is already reported by _range_problems
