@@ -13,8 +13,9 @@ parameter-facing options (``--set``'s fields and value kinds, ``--seed``, ``--lo
 TreeGrowthProperties dataclass, so a new parameter needs no change here.
 
 Exit status: 0 when every tree was written (or kept: an existing file is never replaced
-without ``--force``), 1 when some trees failed (the others are still written and the
-failures listed), 2 for a usage error - and then nothing at all is written, because every
+without ``--force``), 1 when some trees failed or were in conflict with existing files made
+from other parameters (records.py; the others are still written and the failures listed),
+2 for a usage error - and then nothing at all is written, because every
 input (preset, parameters, seeds, names, formats, output folder, manifest path) is checked
 before the first tree is built.
 """
@@ -32,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import presets
+from . import presets, records
 from .core.numbers import json_params, number_text
 from .core.params import (ParameterError, TreeGrowthProperties, field_infos, field_kind,
                           range_text)
@@ -122,8 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     gen = sub.add_parser(
         "generate", help="grow trees and write them as glb/gltf/fbx/blend files",
-        description="Grow one or more trees and export each one. Existing files are kept "
-                    "(reported as skipped) unless --force.",
+        description="Grow one or more trees and export each one. Existing files made from "
+                    "the same parameters are kept (reported as skipped), files made from "
+                    "other parameters are conflicts (exit status 1); --force replaces both.",
         epilog=_set_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
     source = gen.add_mutually_exclusive_group()
     source.add_argument("--preset", metavar="NAME",
@@ -166,7 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "byte-identical for every N (FBX: for the same --out, and under "
                           "blender -c only with PYTHONHASHSEED set)")
     gen.add_argument("--force", action="store_true",
-                     help="replace existing files (default: keep them, report skipped)")
+                     help="replace existing files (default: keep those made from the same "
+                          "parameters, report others as conflicts)")
     gen.add_argument("--manifest", metavar="FILE",
                      help="write a JSON record of every output: files, preset, seed, all "
                           "parameters, counts, bytes, seconds")
@@ -272,7 +275,10 @@ class Tree:
     name: str
     params: TreeGrowthProperties
     outputs: list            # [(format, Path)] still to write
-    kept: list               # [(format, Path)] existing files kept
+    kept: list               # [(format, Path, records.SAME | records.NONE)] existing, kept
+    conflicts: list = dataclasses.field(default_factory=list)
+    # [(format, Path, differences)]: existing files made from other parameters; a tree
+    # with any is not built (nothing of it is written)
 
 
 @dataclasses.dataclass
@@ -287,6 +293,7 @@ class Plan:
     force: bool
     quiet: bool
     verbose: bool
+    generator: str = "TreeGen"
 
 
 def _user_preset_dir():
@@ -494,19 +501,36 @@ def make_plan(args) -> Plan:
             raise UsageError(f"--name {args.name!r}: trees {seen[name]} and {index} would "
                              f"both be called {name!r} (add {{seed}} or {{index}})")
         seen[name] = index
-        outputs, kept = [], []
+        tree_params = params.replace(seed=seed)
+        outputs, kept, conflicts = [], [], []
         for fmt in formats:
             path = out / f"{name}.{fmt}"
             if path.exists() and path.is_dir():
                 raise UsageError(f"{str(path)!r} is a folder")
-            (kept if path.exists() and not args.force else outputs).append((fmt, path))
-        trees.append(Tree(index, seed, name, params.replace(seed=seed), outputs, kept))
+            if not path.exists() or args.force:
+                outputs.append((fmt, path))
+                continue
+            # An existing file is kept when it was made from these parameters (or has no
+            # record of what it was made from); made from others, it is a conflict.
+            verdict, diffs = records.check(path, fmt, tree_params)
+            if verdict == records.OTHER:
+                conflicts.append((fmt, path, diffs))
+            else:
+                kept.append((fmt, path, verdict))
+        if conflicts:
+            outputs = []    # never a mix of files from two parameter sets under one name
+        trees.append(Tree(index, seed, name, tree_params, outputs, kept, conflicts))
     if manifest is not None and any(manifest.resolve() == p.resolve()
-                                    for t in trees for _, p in t.outputs + t.kept):
+                                    for t in trees for p in _paths(t)):
         raise UsageError(f"--manifest {str(manifest)!r} is also an output file")
     return Plan(label=label, source=source, formats=formats, out=out,
                 trees=trees, manifest=manifest, jobs=args.jobs, force=args.force,
-                quiet=args.quiet, verbose=args.verbose)
+                quiet=args.quiet, verbose=args.verbose,
+                generator=f"TreeGen {_treegen_version() or ''}".strip())
+
+
+def _paths(tree: Tree) -> list:
+    return [entry[1] for entry in tree.outputs + tree.kept + tree.conflicts]
 
 
 # --- running --------------------------------------------------------------------------------
@@ -531,12 +555,20 @@ def _can_spawn_bpy_workers() -> bool:
 def _task(tree: Tree, plan: Plan) -> dict:
     return {"index": tree.index, "name": tree.name, "preset": plan.label, "seed": tree.seed,
             "params": tree.params.to_dict(), "force": plan.force, "verbose": plan.verbose,
-            "outputs": [(fmt, str(path)) for fmt, path in tree.outputs]}
+            "outputs": [(fmt, str(path)) for fmt, path in tree.outputs],
+            "record": records.make_record(tree.params, plan.generator)}
 
 
-def _kept_entry(fmt, path: Path) -> dict:
+def _kept_entry(fmt, path: Path, verdict: str) -> dict:
     return {"format": fmt, "path": str(path), "status": "skipped", "reason": "exists",
-            "bytes": path.stat().st_size}
+            "record": verdict, "bytes": path.stat().st_size}
+
+
+def _conflict_entry(fmt, path: Path, diffs: list) -> dict:
+    return {"format": fmt, "path": str(path), "status": "conflict",
+            "reason": "made from other parameters", "bytes": path.stat().st_size,
+            "differences": {name: {"file": old, "now": new} for name, old, new in diffs},
+            "message": records.differences_text(diffs)}
 
 
 class Progress:
@@ -560,8 +592,13 @@ class Progress:
         files = " ".join(Path(f["path"]).name for f in result["files"]) or result["name"]
         if result["status"] == "failed":
             line = f"{files}  FAILED  {result.get('error', '')}"
+        elif result["status"] == "conflict":
+            line = f"{files}  CONFLICT  {_conflict_text(result)}"
         elif result["status"] == "skipped":
-            line = f"{files}  skipped (exists; --force replaces it)"
+            same = all(f.get("record") == records.SAME for f in result["files"])
+            line = f"{files}  skipped (" + (
+                "exists, made from the same parameters)" if same
+                else "exists; --force replaces it)")
         else:
             kept = [Path(f["path"]).name for f in result["files"] if f["status"] == "skipped"]
             written = " ".join(Path(f["path"]).name for f in result["files"]
@@ -569,8 +606,24 @@ class Progress:
             line = f"{written}  {result['seconds']:.2f} s{self._eta()}"
             if kept:
                 line += f"  (kept {' '.join(kept)})"
-        if not self.quiet or result["status"] == "failed":
+        if not self.quiet or result["status"] in ("failed", "conflict"):
             print(f"[{self.done}/{self.total}] {line}", file=sys.stderr, flush=True)
+
+
+def _conflict_text(result: dict) -> str:
+    """Why a tree is in conflict: how its existing files' parameters differ (files named
+    when they differ in different ways)."""
+    groups = {}
+    for f in result["files"]:
+        if f["status"] == "conflict":
+            groups.setdefault(f["message"], []).append(Path(f["path"]).name)
+    if len(groups) == 1:
+        (message,) = groups
+        text = f"made from other parameters ({message})"
+    else:
+        text = "; ".join(f"{' '.join(names)} made from other parameters ({message})"
+                         for message, names in groups.items())
+    return text + "; nothing written (--force replaces the files)"
 
 
 def run_plan(plan: Plan) -> tuple[list, bool]:
@@ -584,12 +637,14 @@ def run_plan(plan: Plan) -> tuple[list, bool]:
         if not tree.outputs:
             results[tree.index] = {
                 "index": tree.index, "name": tree.name, "preset": plan.label,
-                "seed": tree.seed, "params": tree.params.to_dict(), "status": "skipped",
-                "files": [_kept_entry(fmt, path) for fmt, path in tree.kept]}
+                "seed": tree.seed, "params": tree.params.to_dict(),
+                "status": "conflict" if tree.conflicts else "skipped",
+                "files": [_kept_entry(*k) for k in tree.kept]
+                + [_conflict_entry(*c) for c in tree.conflicts]}
             progress.report(results[tree.index], built=False)
 
     def finish(tree, result):
-        result["files"] = [_kept_entry(f, p) for f, p in tree.kept] + result["files"]
+        result["files"] = [_kept_entry(*k) for k in tree.kept] + result["files"]
         results[tree.index] = result
         progress.report(result, built=True)
 
@@ -726,6 +781,7 @@ def write_manifest(plan: Plan, results: list, seconds: float, interrupted: bool,
 
 def _summary(results, seconds, interrupted) -> dict:
     count = {s: sum(r["status"] == s for r in results) for s in ("written", "skipped", "failed")}
+    count["conflicts"] = sum(r["status"] == "conflict" for r in results)
     return {"trees": len(results), **count, "seconds": round(seconds, 3),
             "interrupted": interrupted}
 
@@ -744,19 +800,24 @@ def cmd_generate(args, argv) -> int:
         write_manifest(plan, results, seconds, interrupted, argv)
     summary = _summary(results, seconds, interrupted)
     failed = [r for r in results if r["status"] == "failed"]
-    if not plan.quiet or failed or interrupted:
+    conflicts = [r for r in results if r["status"] == "conflict"]
+    if not plan.quiet or failed or conflicts or interrupted:
         print(f"{PROG}: {summary['trees']} of {len(plan.trees)} trees in {seconds:.1f} s: "
               f"{summary['written']} written, {summary['skipped']} skipped, "
-              f"{summary['failed']} failed" + ("; interrupted" if interrupted else ""),
-              file=sys.stderr)
+              f"{summary['failed']} failed"
+              + (f", {len(conflicts)} in conflict" if conflicts else "")
+              + ("; interrupted" if interrupted else ""), file=sys.stderr)
     for r in failed:
         print(f"{PROG}: failed: {r['name']} (seed {r['seed']}): {r.get('error', '')}",
               file=sys.stderr)
         if r.get("log_tail"):
             print("  " + r["log_tail"].replace("\n", "\n  "), file=sys.stderr)
+    for r in conflicts:
+        print(f"{PROG}: conflict: {r['name']} (seed {r['seed']}): {_conflict_text(r)}, or "
+              "choose another --out or --name", file=sys.stderr)
     if interrupted:
         return 130
-    return 1 if failed else 0
+    return 1 if failed or conflicts else 0
 
 
 # --- listings -------------------------------------------------------------------------------

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import bpy
 
+from . import records
 from .core.params import TreeGrowthProperties
 
 FORMATS = ("glb", "gltf", "fbx", "blend")
@@ -323,21 +324,27 @@ def temp_path(final: Path, fmt: str) -> Path:
     return final.with_name(f"{final.stem}.{tag}-{fmt}")
 
 
-def write_output(fmt: str, final: Path, arm_ob, *, force: bool) -> dict:
-    """Export one format to a temporary name and rename it over ``final``. Returns the
-    file's manifest entry (status written / skipped)."""
+def write_output(fmt: str, final: Path, arm_ob, *, force: bool,
+                 record: dict | None = None) -> dict:
+    """Export one format to a temporary name and rename it over ``final``, with ``record``
+    (what the file was made from, see records.py) inside a glTF file before the rename or
+    in a sidecar after it. Returns the file's manifest entry (status written / skipped)."""
     tmp = temp_path(final, fmt)
     started = time.perf_counter()
     try:
         WRITERS[fmt](tmp, fmt, arm_ob)
         if not tmp.is_file():
             raise RuntimeError(f"the {fmt} exporter wrote no file")
+        if record is not None and fmt in records.EMBEDDED:
+            records.embed_in_gltf(tmp, fmt, record)
         if not force and final.exists():  # appeared while we were building
             return {"format": fmt, "path": str(final), "status": "skipped",
                     "reason": "exists"}
         os.replace(tmp, final)
     finally:
         _remove(tmp)
+    if record is not None and fmt not in records.EMBEDDED:
+        records.write_sidecar(final, record)
     return {"format": fmt, "path": str(final), "status": "written",
             "bytes": final.stat().st_size, "seconds": round(time.perf_counter() - started, 3)}
 
@@ -386,7 +393,8 @@ def captured_output(enabled: bool = True):
 
 def run_task(task: dict) -> dict:
     """Build one tree and write its outputs. ``task``: index, name, preset, seed, params
-    (a to_dict() of the parameters), outputs [(format, final path)], force, verbose.
+    (a to_dict() of the parameters), outputs [(format, final path)], force, verbose,
+    record (what every file records it was made from; optional).
     Never raises for a failure of this tree: the result says what happened."""
     started = time.perf_counter()
     result = {"index": task["index"], "name": task["name"], "preset": task["preset"],
@@ -399,7 +407,8 @@ def run_task(task: dict) -> dict:
             result["counts"] = tree_counts(arm_ob, model)
             for fmt, final in task["outputs"]:
                 result["files"].append(write_output(fmt, Path(final), arm_ob,
-                                                    force=task["force"]))
+                                                    force=task["force"],
+                                                    record=task.get("record")))
         except Exception as err:  # one tree failing must not stop the batch
             result["status"] = "failed"
             result["error"] = f"{type(err).__name__}: {err}"

@@ -395,6 +395,78 @@ def test_existing_files_are_kept_unless_force(tmp_path):
     assert keep.read_bytes()[:4] == b"glTF"
 
 
+def test_existing_files_are_kept_only_when_made_from_the_same_parameters(tmp_path):
+    """Every file records what it was made from (glTF: asset.extras.treegen; FBX and .blend:
+    a hidden sidecar with the file's sha256): the same parameters keep it, others are a
+    conflict - exit 1, nothing of that tree written - and --force replaces it."""
+    fmts = ("glb", "gltf", "fbx", "blend")
+    proc = treegen("generate", "--format", ",".join(fmts), "--out", tmp_path, *SMALL)
+    assert proc.returncode == 0, proc.stderr
+    glb = Glb(tmp_path / "default_1.glb")
+    record = glb.json["asset"]["extras"]["treegen"]
+    assert record["params"] == TreeGrowthProperties(wind_period=WIND_PERIOD).to_dict()
+    gltf = json.loads((tmp_path / "default_1.gltf").read_text())
+    assert gltf["asset"]["extras"]["treegen"] == record
+    for fmt in ("fbx", "blend"):
+        side = json.loads((tmp_path / f".default_1.{fmt}.treegen.json").read_text())
+        assert side["params"] == record["params"] and side["file"] == f"default_1.{fmt}"
+    (report,) = validate(tmp_path / "default_1.gltf")
+    assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
+    before = listing(tmp_path)
+
+    # The same parameters (also typed differently): kept, reported as skipped.
+    proc = treegen("generate", "--format", ",".join(fmts), "--out", tmp_path,
+                   "--set", "wind_period=2.000", "--set", "min_split_size=0.0800000001")
+    assert proc.returncode == 0, proc.stderr
+    assert "skipped (exists, made from the same parameters)" in proc.stderr
+    assert listing(tmp_path) == before
+
+    # Other parameters: a conflict for seed 1 (whose missing .blend is not written either);
+    # seed 2 is new and written; exit status 1.
+    for name in ("default_1.blend", ".default_1.blend.treegen.json"):
+        (tmp_path / name).unlink()
+    before = listing(tmp_path)
+    manifest = tmp_path / "m.json"
+    proc = treegen("generate", "--format", ",".join(fmts), "--out", tmp_path, "--seeds",
+                   "1-2", "--set", "max_iteration_count=12", "--manifest", manifest, *SMALL)
+    assert proc.returncode == 1, proc.stderr
+    assert re.search(r"^\[\d/2\] default_1\.glb default_1\.gltf default_1\.fbx  CONFLICT  "
+                     r"made from other parameters \(max_iteration_count 21 in the file, 12 "
+                     r"now\); nothing written \(--force replaces the files\)$",
+                     proc.stderr, re.M), proc.stderr
+    assert "0 failed, 1 in conflict" in proc.stderr
+    assert "conflict: default_1 (seed 1)" in proc.stderr
+    after = listing(tmp_path)
+    assert {k: v for k, v in after.items() if "default_1" in k} == before
+    assert "default_2.blend" in after and ".default_2.fbx.treegen.json" in after
+    doc = json.loads(manifest.read_text())
+    assert (doc["summary"]["conflicts"], doc["summary"]["written"]) == (1, 1)
+    conflict = doc["trees"][0]
+    assert conflict["status"] == "conflict"
+    assert [f["path"] for f in conflict["files"]] == ["default_1.glb", "default_1.gltf",
+                                                      "default_1.fbx"]
+    assert conflict["files"][0]["differences"] == {
+        "max_iteration_count": {"file": 21, "now": 12}}
+
+    # An FBX edited since (its sidecar no longer vouches for it) is kept, as before records.
+    fbx = tmp_path / "default_1.fbx"
+    fbx.write_bytes(fbx.read_bytes() + b"edited")
+    proc = treegen("generate", "--format", "fbx", "--out", tmp_path, "--set",
+                   "max_iteration_count=12", *SMALL)
+    assert proc.returncode == 0, proc.stderr
+    assert "skipped (exists; --force replaces it)" in proc.stderr
+
+    # --force replaces; then the new parameters are the ones that keep the files.
+    proc = treegen("generate", "--format", ",".join(fmts), "--out", tmp_path, "--force",
+                   "--set", "max_iteration_count=12", *SMALL)
+    assert proc.returncode == 0, proc.stderr
+    assert Glb(tmp_path / "default_1.glb").json["asset"]["extras"]["treegen"]["params"][
+        "max_iteration_count"] == 12
+    proc = treegen("generate", "--format", ",".join(fmts), "--out", tmp_path,
+                   "--set", "max_iteration_count=12", *SMALL)
+    assert proc.returncode == 0 and "made from the same parameters" in proc.stderr
+
+
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_an_interrupted_run_leaves_only_complete_files(tmp_path, jobs):
     """Ctrl-C lets the trees in progress finish: every file on disk is complete and listed."""
@@ -422,7 +494,9 @@ def test_an_interrupted_run_leaves_only_complete_files(tmp_path, jobs):
     assert done["summary"]["interrupted"] is True
     assert 1 <= done["summary"]["written"] < 30
     written = {f["path"] for t in done["trees"] for f in t["files"]}
-    assert written == set(names) - {"m.json"}
+    records = {n for n in names if n.endswith(".treegen.json")}   # what each FBX was made from
+    assert records == {f".{n}.treegen.json" for n in written if n.endswith(".fbx")}
+    assert written == set(names) - {"m.json"} - records
     for name in written:
         if name.endswith(".glb"):
             Glb(tmp_path / name)            # complete: the header's length is the file's

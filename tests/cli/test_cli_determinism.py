@@ -25,5 +25,6 @@ def test_parallel_runs_write_identical_glb_and_fbx(tmp_path):
     # Same folder both times: the FBX records its textures' paths.
     first = run(tmp_path, 1)
     second = run(tmp_path, 2)
-    assert sorted(first) == ["default_1.fbx", "default_1.glb", "default_2.fbx", "default_2.glb"]
+    assert sorted(first) == [".default_1.fbx.treegen.json", ".default_2.fbx.treegen.json",
+                             "default_1.fbx", "default_1.glb", "default_2.fbx", "default_2.glb"]
     assert first == second
