@@ -8,7 +8,7 @@ REQ42 ?= requirements/bpy-4.2.txt
 PY = $(VENV)/bin/python
 PYTEST_ARGS ?= -q
 
-.PHONY: test test-one demo bench bench-huge build docs docs-images clean venv
+.PHONY: test test-one demo bench bench-huge build wheel docs docs-images clean venv
 
 # A venv is (re)made when its requirements file changes.
 $(VENV)/.installed: $(REQ)
@@ -55,6 +55,14 @@ bench-huge: $(VENV)/.installed
 # Blender's own extension builder from the venv's bpy; fails on any manifest or build error.
 build: $(VENV)/.installed
 	$(PY) tools/build_extension.py --source-dir . --output-dir dist
+
+# The `treegen` command as a pip package (dist/treegen-<version>-py3-none-any.whl, from
+# pyproject.toml): `pip install dist/treegen-*.whl` into any Python with bpy. pip fetches the
+# build backend (setuptools) from PyPI into an isolated build environment.
+wheel: $(VENV)/.installed
+	rm -rf build treegen.egg-info
+	$(PY) -m pip wheel --quiet --disable-pip-version-check --no-deps --wheel-dir dist .
+	rm -rf build treegen.egg-info
 
 # docs/parameters.md is generated from the parameter dataclass (a test checks it is current).
 docs: $(VENV)/.installed

@@ -1,16 +1,23 @@
-"""``python -m treegen_addon ...``: the treegen command (see cli.py) in a Python with bpy."""
+"""``python -m treegen_addon ...`` and the ``treegen`` console command of ``pip install .``
+(pyproject.toml): the treegen command (see cli.py) in a Python with bpy."""
 
 import os
 import sys
 
-if __name__ == "__main__":  # not when a spawned worker process re-imports this module
+
+def _fix_hash_salt() -> None:
+    """Blender's FBX writer derives object ids from hash() of names, which Python salts per
+    process; with a fixed salt (inherited by --jobs workers) every run writes the same
+    bytes. Re-run this very command (``python -m treegen_addon ...`` or the ``treegen``
+    script, as sys.orig_argv has it) with it set."""
     if os.environ.get("PYTHONHASHSEED") is None:
-        # Blender's FBX writer derives object ids from hash() of names, which Python salts
-        # per process; with a fixed salt (inherited by --jobs workers) every run writes the
-        # same bytes. Re-run this very command with it set.
         os.environ["PYTHONHASHSEED"] = "0"
         os.execv(sys.executable, [sys.executable, *sys.orig_argv[1:]])
 
+
+def console() -> None:
+    """The command: fix the hash salt, run, and end the process."""
+    _fix_hash_salt()
     from .cli import main
 
     code = main(sys.argv[1:])
@@ -19,3 +26,7 @@ if __name__ == "__main__":  # not when a spawned worker process re-imports this 
         from .export import exit_now
         exit_now(code)
     sys.exit(code)
+
+
+if __name__ == "__main__":  # not when a spawned worker process re-imports this module
+    console()

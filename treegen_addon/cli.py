@@ -5,9 +5,11 @@
     treegen presets
     treegen params --json
 
-One argparse definition serves both doors: ``bpy.utils.register_cli_command("treegen",
+One argparse definition serves every door: ``bpy.utils.register_cli_command("treegen",
 main)`` (registered with the extension, so ``blender -b -c treegen ...`` works once it is
-enabled) and ``python -m treegen_addon ...`` in a Python that has the ``bpy`` module. The
+enabled), ``python -m treegen_addon ...`` in a Python that has the ``bpy`` module, and the
+``treegen`` console command that ``pip install .`` (pyproject.toml) puts into such a Python
+(``__main__.console``). The
 parameter-facing options (``--set``'s fields and value kinds, ``--seed``, ``--lod``,
 ``--max-bones``, ``--no-wind``, and the ``params`` listing) are generated from the
 TreeGrowthProperties dataclass, so a new parameter needs no change here.
@@ -118,7 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description="Grow procedural rigged trees headless and export them.",
         epilog="Run as `blender -b -c treegen ...` with the extension enabled, or as "
-               "`python -m treegen_addon ...` in a Python with the bpy module.")
+               "`treegen ...` (pip install) or `python -m treegen_addon ...` in a Python "
+               "with the bpy module.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     gen = sub.add_parser(
@@ -733,12 +736,19 @@ def _run_pool(trees, plan: Plan, jobs: int, finish, ctrl_c) -> None:
 
 
 def _treegen_version() -> str | None:
+    """The extension's version (blender_manifest.toml beside the package), or the installed
+    distribution's (pip install: pyproject.toml, the same number)."""
     try:
         import tomllib
         manifest = Path(__file__).resolve().parents[1] / "blender_manifest.toml"
         with open(manifest, "rb") as fh:
             return tomllib.load(fh).get("version")
     except (OSError, ValueError, ImportError):
+        pass
+    try:
+        from importlib import metadata
+        return metadata.version("treegen")
+    except (ImportError, ValueError, metadata.PackageNotFoundError):
         return None
 
 
