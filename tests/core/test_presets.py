@@ -202,7 +202,7 @@ def test_every_problem_of_a_file_is_listed(tmp_path):
     assert text.startswith(f"preset file {str(path)!r}")
     for needle in ("name: expected a string", "leaf_count: unknown parameter",
                    "max_iteration_count: expected int", "include_fronds: expected bool",
-                   "growth_dir: expected a list of 3 numbers", "two_split_chance: 150.0",
+                   "growth_dir: expected a list of 3 numbers", "two_split_chance: 150 is",
                    "branch_resolution: 2", "min_split_iteration (9) must not exceed"):
         assert needle in text
     assert len(err.problems) == 8
