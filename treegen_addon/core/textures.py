@@ -645,13 +645,14 @@ class _Palette:
         """(base, tip) colours for leaf ``index`` of a kind whose own are (base, tip).
 
         A tint maps the leaf's reference colour (a third of the way from base to tip) to
-        its target and scales base and tip by their own brightness relative to it, so the
-        kind's gradient survives."""
+        its target and scales base and tip by their own brightness relative to it (a
+        little flattened, so that dark kinds do not glare at the tips), so the kind's
+        gradient survives."""
         if self.tint == "none":
             return base, tip
         target = self.target(index)
         ref = _luma(base + 0.35 * (tip - base))
-        return target * (_luma(base) / ref), target * (_luma(tip) / ref)
+        return target * (_luma(base) / ref) ** 0.7, target * (_luma(tip) / ref) ** 0.7
 
 
 # --- leaf cards: kinds ----------------------------------------------------------------------
@@ -729,14 +730,14 @@ def _leaves_oval(size: int, seed: int, palette: _Palette) -> np.ndarray:
                    (0.5 + rng.uniform(-0.08, 0.08), 0.84))
     side0 = rng.choice([-1.0, 1.0])
     twigs = [main]
-    for k, f in enumerate((0.28, 0.46, 0.64)):
+    for k, f in enumerate((0.24, 0.38, 0.52, 0.66)):
         side = side0 * (-1) ** k
-        twigs.append(_side_twig(rng, main, f + rng.uniform(-0.04, 0.04), side, (45, 62),
-                                rng.uniform(0.26, 0.34) * (1.0 - 0.35 * f)))
+        twigs.append(_side_twig(rng, main, f + rng.uniform(-0.03, 0.03), side, (45, 62),
+                                rng.uniform(0.3, 0.38) * (1.0 - 0.35 * f)))
     sites = []
     for i, pts in enumerate(twigs):
         f0 = 0.2 if i == 0 else 0.15
-        sites += _leaves_on(rng, pts, f0, 0.06, (35, 65))
+        sites += _leaves_on(rng, pts, f0, 0.055, (35, 65))
     for pts in twigs[1:]:
         card.twig(pts, 0.0032, 0.0018, TWIG_BROWN)
     card.twig(main, 0.0045, 0.0022, TWIG_BROWN)
@@ -745,7 +746,7 @@ def _leaves_oval(size: int, seed: int, palette: _Palette) -> np.ndarray:
         d = _lift(d, -0.25)
         stalk_end = p + d * rng.uniform(0.014, 0.022)
         card.stalk(tuple(p), tuple(stalk_end), 0.0018, 0.0014, TWIG_BROWN)
-        length = rng.uniform(0.085, 0.12)
+        length = rng.uniform(0.1, 0.135)
         leaves.append(_shrink_to_fit({
             "stalk": tuple(stalk_end), "dir": tuple(d), "length": length,
             "width": length * rng.uniform(0.6, 0.7), "profile": _ovate,
@@ -757,7 +758,7 @@ def _leaves_oval(size: int, seed: int, palette: _Palette) -> np.ndarray:
 
 
 def _needle_spray(card: _Card, start, direction, length: float, bend: float, needle: float,
-                  base, tip, seed: int, index: int, a_from: float = 0.0):
+                  width: float, base, tip, seed: int, index: int, a_from: float = 0.0):
     """Needles along one straight (slightly bent) twig: two rows each side pointing
     forwards, computed for all needles at once in the twig's own coordinates."""
     pixel = card.pixel
@@ -776,9 +777,9 @@ def _needle_spray(card: _Card, start, direction, length: float, bend: float, nee
     best = np.zeros_like(a)
     shade = np.zeros_like(a)
     along = np.zeros_like(a)
-    # (angle from the twig, length share, phase, half width in pixels)
+    # (angle from the twig, length share, phase, half width as a share of ``width``)
     for layer, (theta, share, phase, half) in enumerate(
-            ((np.radians(58.0), 1.0, 0.0, 1.25), (np.radians(32.0), 0.8, 0.5, 1.1))):
+            ((np.radians(58.0), 1.0, 0.0, 1.0), (np.radians(32.0), 0.8, 0.5, 0.9))):
         cot, sin_t = 1.0 / np.tan(theta), np.sin(theta)
         root = a - r_abs * cot            # where on the twig this pixel's needle starts
         off = np.where(side, 0.0, 0.5) + phase
@@ -791,9 +792,11 @@ def _needle_spray(card: _Card, start, direction, length: float, bend: float, nee
             # Needles are shorter near the twig's tip and vary a little one by one.
             lj = needle * share * (0.8 + 0.35 * h) * (0.55 + 0.45 * _ramp((length - aj) / length, 0.0, 0.25))
             dist = np.abs(root - aj) * sin_t
-            width = half * pixel * np.sqrt(np.clip(1.0 - rr / lj, 0.0, 1.0)) + 0.35 * pixel
-            cov = (np.clip(0.5 + (width - dist) / pixel, 0.0, 1.0)
-                   * np.clip(0.5 + (lj - rr) / pixel, 0.0, 1.0)
+            w = half * width * np.sqrt(np.clip(1.0 - rr / lj, 0.0, 1.0)) + 0.35 * pixel
+            # Half a pixel of soft edge, not one: needles are so thin that a full pixel
+            # each side would leave most of their pixels half transparent.
+            cov = (np.clip(0.5 + 2.0 * (w - dist) / pixel, 0.0, 1.0)
+                   * np.clip(0.5 + 2.0 * (lj - rr) / pixel, 0.0, 1.0)
                    * ((aj >= a_from) & (aj <= length)))
             take = cov > best
             best = np.where(take, cov, best)
@@ -807,45 +810,56 @@ def _needle_spray(card: _Card, start, direction, length: float, bend: float, nee
 
 
 def _leaves_needles(size: int, seed: int, palette: _Palette) -> np.ndarray:
-    """A conifer spray: a central twig and alternating side twigs set densely on both
-    sides with short dark needles (spruce, fir)."""
+    """A conifer spray: a central twig and alternating side twigs (the lower ones with a
+    twig of their own) set densely on both sides with short dark needles (spruce, fir)."""
     rng = np.random.default_rng(seed)
     card = _Card(size)
-    needle = 0.05
+    needle = 0.055
     reach = needle + MARGIN + 0.01
     tilt = rng.uniform(-0.08, 0.08)
     main_dir = np.array([np.sin(tilt), np.cos(tilt)])
     main_len = (1.0 - reach - BASE[1]) / main_dir[1]
     main_bend = rng.uniform(-0.04, 0.04)
-    twigs = []   # (start, direction, length, bend)
-    side = rng.choice([-1.0, 1.0])
-    a = 0.17
-    while a < 0.74 * main_len:
-        f = a / main_len
-        start = np.asarray(BASE) + main_dir * a + np.array([-main_dir[1], main_dir[0]]) * main_bend * main_len * f * f
-        ang = side * np.radians(rng.uniform(48.0, 62.0))
-        d = _rotate(main_dir, ang)
-        length = rng.uniform(0.30, 0.36) * (1.0 - 0.55 * f)
-        # Keep the tip (plus its needles) inside the image.
+    main_n = np.array([-main_dir[1], main_dir[0]])
+
+    def fitted(start, d, length):
+        """Shorten a twig until its tip (plus its needles) lies inside the image."""
         for _ in range(40):
             e = start + d * length
             if reach <= e[0] <= 1 - reach and reach <= e[1] <= 1 - reach:
                 break
             length *= 0.95
-        twigs.append((start, d, length, -side * rng.uniform(0.04, 0.1)))
+        return length
+
+    twigs = []   # (start, direction, length, bend), painted first to last
+    side = rng.choice([-1.0, 1.0])
+    a = 0.16
+    while a < 0.76 * main_len:
+        f = a / main_len
+        start = np.asarray(BASE) + main_dir * a + main_n * main_bend * main_len * f * f
+        d = _rotate(main_dir, side * np.radians(rng.uniform(48.0, 60.0)))
+        length = fitted(start, d, rng.uniform(0.36, 0.42) * (1.0 - 0.6 * f))
+        bend = -side * rng.uniform(0.04, 0.1)
+        if f < 0.45 and length > 0.2:
+            # A twig of its own, halfway out, pointing on outwards and up.
+            g = rng.uniform(0.4, 0.55)
+            s0 = start + d * length * g + np.array([-d[1], d[0]]) * bend * length * g * g
+            d2 = _rotate(d, -side * np.radians(rng.uniform(35.0, 45.0)))
+            twigs.append((s0, d2, fitted(s0, d2, length * rng.uniform(0.45, 0.55)), 0.0))
+        twigs.append((start, d, length, bend))
         side = -side
-        a += rng.uniform(0.085, 0.11)
-    order = list(range(len(twigs)))
-    for i in order[::-1]:   # upper twigs first, the long lower ones over them
+        a += rng.uniform(0.07, 0.09)
+    width = max(1.25 / 512, 1.1 / size)   # needle half width: thin, but never below a pixel
+    for i in range(len(twigs) - 1, -1, -1):   # upper twigs first, the long lower ones over
         start, d, length, bend = twigs[i]
         lo, hi = palette.leaf(i + 1, NEEDLE_DARK, NEEDLE_LIGHT)
-        end = _needle_spray(card, start, d, length, bend, needle * 0.85, lo, hi, seed, i + 1)
+        end = _needle_spray(card, start, d, length, bend, needle * 0.85, width, lo, hi,
+                            seed, i + 1)
         card.twig(_bezier(start, start + d * length * 0.5, end, 8), 0.0028, 0.0015, NEEDLE_TWIG)
     lo, hi = palette.leaf(0, NEEDLE_DARK, NEEDLE_LIGHT)
-    end = _needle_spray(card, BASE, main_dir, main_len, main_bend, needle, lo, hi, seed, 0,
-                        a_from=0.11)
-    n = np.array([-main_dir[1], main_dir[0]])
-    mid = np.asarray(BASE) + main_dir * main_len * 0.5 + n * main_bend * main_len * 0.25
+    end = _needle_spray(card, BASE, main_dir, main_len, main_bend, needle, width, lo, hi,
+                        seed, 0, a_from=0.11)
+    mid = np.asarray(BASE) + main_dir * main_len * 0.5 + main_n * main_bend * main_len * 0.25
     card.twig(_bezier(BASE, 2 * mid - 0.5 * (np.asarray(BASE) + end), end, 16), 0.0042, 0.0018,
               NEEDLE_TWIG)
     return card.finish()
@@ -859,25 +873,26 @@ def _leaves_strap(size: int, seed: int, palette: _Palette) -> np.ndarray:
     sway = rng.choice([-1.0, 1.0])
     main = _bezier(BASE, (0.5 + sway * rng.uniform(0.0, 0.06), 0.5),
                    (0.5 + sway * rng.uniform(0.14, 0.22), 0.86))
-    shoot = _side_twig(rng, main, rng.uniform(0.3, 0.4), -sway, (28, 38), 0.42, curl=0.5)
-    twigs = [main, shoot]
-    sites = _leaves_on(rng, main, 0.1, 0.065, (12, 26)) + _leaves_on(rng, shoot, 0.12, 0.07, (12, 26))
-    card.twig(shoot, 0.0028, 0.0016, WILLOW_TWIG)
+    shoots = [_side_twig(rng, main, rng.uniform(0.25, 0.32), -sway, (30, 40), 0.45, curl=0.5),
+              _side_twig(rng, main, rng.uniform(0.5, 0.58), sway, (25, 35), 0.3, curl=0.5)]
+    sites = _leaves_on(rng, main, 0.1, 0.06, (12, 26))
+    for shoot in shoots:
+        sites += _leaves_on(rng, shoot, 0.12, 0.065, (12, 26))
+        card.twig(shoot, 0.0028, 0.0016, WILLOW_TWIG)
     card.twig(main, 0.0042, 0.0018, WILLOW_TWIG)
     leaves = []
     for p, d in sites:
         d = _lift(d, -0.1)
         stalk_end = p + d * 0.01
-        length = rng.uniform(0.22, 0.32)
+        length = rng.uniform(0.24, 0.34)
         leaves.append(_shrink_to_fit({
             "stalk": tuple(stalk_end), "dir": tuple(d), "length": length,
-            "width": length * rng.uniform(0.1, 0.13), "profile": _lanceolate,
+            "width": length * rng.uniform(0.11, 0.14), "profile": _lanceolate,
             "bend": rng.uniform(-0.1, 0.1),
             "tint": rng.uniform(-0.04, 0.04, 3) + rng.uniform(-0.06, 0.06)}))
     for i in rng.permutation(len(leaves)):
         card.leaf(leaves[i], *palette.leaf(int(i), WILLOW_GREEN, WILLOW_TIP),
                   rib_colour=WILLOW_RIB, fold=0.16, rib=0.7)
-    del twigs
     return card.finish()
 
 
@@ -955,7 +970,7 @@ def _leaves_blossom(size: int, seed: int, palette: _Palette) -> np.ndarray:
     twigs = [main,
              _side_twig(rng, main, rng.uniform(0.42, 0.5), -sway, (40, 55), 0.3),
              _side_twig(rng, main, rng.uniform(0.6, 0.68), sway, (40, 55), 0.22)]
-    spurs = [(pts, f) for pts in twigs for f in (0.55, 1.0)] + [(main, 0.35)]
+    spurs = [(pts, f) for pts in twigs for f in (0.5, 1.0)] + [(main, 0.3)]
     pale, deep = PETAL_PALE, PETAL_DEEP
     if palette.tint == "custom":   # custom colours the petals (see the module docstring)
         pale = palette.color
@@ -981,9 +996,9 @@ def _leaves_blossom(size: int, seed: int, palette: _Palette) -> np.ndarray:
             k += 1
     flowers = []
     for c in clusters:
-        for _ in range(int(rng.integers(3, 6))):
+        for _ in range(int(rng.integers(4, 7))):
             ang = rng.uniform(0.0, 2 * np.pi)
-            radius = rng.uniform(0.05, 0.065)
+            radius = rng.uniform(0.055, 0.07)
             centre = c + rng.uniform(0.03, 0.08) * np.array([np.cos(ang), np.sin(ang)])
             centre = np.clip(centre, MARGIN + radius + 0.005, 1 - MARGIN - radius - 0.005)
             card.stalk(tuple(c), tuple(centre), 0.0018, 0.0014, PEDICEL)
