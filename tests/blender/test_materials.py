@@ -311,3 +311,193 @@ def test_gltf_export_alpha_mask_double_sided_embedded(clean_scene, tmp_path):
         assert blob[start:start + 8] == b"\x89PNG\r\n\x1a\n"
     names = {img["name"] for img in doc["images"]}
     assert names == {"TreeGen_Leaves", "TreeGen_Bark"}
+
+
+# --- generated kinds and tints ----------------------------------------------------------------
+
+
+def _pixels(img):
+    out = np.empty(img.size[0] * img.size[1] * 4, dtype=np.float32)
+    img.pixels.foreach_get(out)
+    return out
+
+
+def test_bark_kind_reaches_the_image(clean_scene):
+    mat, created = materials.build_bark_material("Bark", "", "birch")
+    img = _node(mat, "ShaderNodeTexImage").image
+    assert img.name == "TreeGen_Bark_birch" and set(created) == {mat, img}
+    assert img["treegen"] == "bark" and img["treegen_kind"] == "birch"
+    assert mat["treegen_texture"] == materials.texture_of(mat) == "birch"
+    expected = textures.bark_texture(materials.GENERATED_SIZE, seed=0, kind="birch").ravel()
+    assert np.abs(_pixels(img) - expected).max() <= 1.0 / 255 + 1e-6
+    # The Solid-mode colour is the image's mean: light, unlike the default brown.
+    default, _ = materials.build_bark_material("Bark")
+    assert sum(mat.diffuse_color[:3]) > 2 * sum(default.diffuse_color[:3])
+
+
+def test_leaf_kind_and_tint_reach_the_image(clean_scene):
+    mat, _ = materials.build_leaf_material("Leaves", "", "needles", "autumn")
+    img = _node(mat, "ShaderNodeTexImage").image
+    assert img.name == "TreeGen_Leaves_needles_autumn"
+    assert (img["treegen_kind"], img["treegen_tint"]) == ("needles", "autumn")
+    expected = textures.leaf_texture("needles", materials.GENERATED_SIZE, 0, "autumn").ravel()
+    assert np.abs(_pixels(img) - expected).max() <= 1.0 / 255 + 1e-6
+    assert _source(_node(mat, "ShaderNodeMath").inputs[0])[0].image == img
+
+
+def test_each_variant_is_its_own_image_and_is_reused(clean_scene):
+    a, _ = materials.build_leaf_material("Leaves", "", "palm")
+    b, created = materials.build_leaf_material("Leaves", "", "palm")
+    assert created == [b]   # same kind: the image is reused
+    c, _ = materials.build_leaf_material("Leaves", "", "palm", "custom", (0.5, 0.1, 0.1))
+    d, created = materials.build_leaf_material("Leaves", "", "palm", "custom", (0.5001, 0.1, 0.1))
+    e, _ = materials.build_leaf_material("Leaves", "", "palm", "custom", (0.1, 0.1, 0.5))
+    image = {m.name: _node(m, "ShaderNodeTexImage").image for m in (a, b, c, d, e)}
+    assert image[a.name] == image[b.name]
+    # Colours are kept to 8 bits: a change below that is the same image.
+    assert image[c.name] == image[d.name] and created == [d]
+    assert len({image[a.name], image[c.name], image[e.name]}) == 3
+    # The custom tint's colour only matters for the custom tint.
+    f, _ = materials.build_leaf_material("Leaves", "", "palm", "none", (0.1, 0.1, 0.5))
+    assert _node(f, "ShaderNodeTexImage").image == image[a.name]
+    assert image[c.name].name == "TreeGen_Leaves_palm_custom_801a1a"
+
+
+def test_png_cache_is_keyed_by_variant(clean_scene):
+    materials.build_bark_material("Bark")            # fills the cache for the default
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    mat, _ = materials.build_bark_material("Bark", "", "plated")
+    first = _pixels(_node(mat, "ShaderNodeTexImage").image)
+    expected = textures.bark_texture(materials.GENERATED_SIZE, seed=0, kind="plated").ravel()
+    assert np.abs(first - expected).max() <= 1.0 / 255 + 1e-6
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    again, _ = materials.build_bark_material("Bark", "", "plated")   # from the cache now
+    img = _node(again, "ShaderNodeTexImage").image
+    assert img.name == "TreeGen_Bark_plated" and img["treegen_kind"] == "plated"
+    assert np.array_equal(_pixels(img), first)
+
+
+@pytest.mark.parametrize("build, args, field", [
+    (materials.build_bark_material, ("oak",), "bark_kind"),
+    (materials.build_leaf_material, ("maple",), "leaf_kind"),
+    (materials.build_leaf_material, ("oval", "winter"), "leaf_tint"),
+    (materials.build_leaf_material, ("oval", "custom", (2.0, 0.0, 0.0)), "leaf_color"),
+])
+def test_bad_kind_raises_and_leaves_nothing(clean_scene, build, args, field):
+    before = _snapshot()
+    with pytest.raises(ValueError, match=field):
+        build("M", "", *args)
+    assert _snapshot() == before
+
+
+def test_user_image_overrides_the_kind(clean_scene, tmp_path):
+    path = _save_png(tmp_path / "mine.png")
+    mat, created = materials.build_leaf_material("Leaves", path, "blossom", "autumn")
+    img = _node(mat, "ShaderNodeTexImage").image
+    assert bpy.path.abspath(img.filepath) == path and set(created) == {mat, img}
+    assert not any(i.get("treegen") for i in bpy.data.images)   # nothing generated
+    # Dropping the path later shows the kind the material asks for.
+    materials.set_material_image(mat, "")
+    assert _node(mat, "ShaderNodeTexImage").image.name == "TreeGen_Leaves_blossom_autumn"
+
+
+def test_set_material_image_changes_kind_and_keeps_edits(clean_scene):
+    mat, _ = materials.build_bark_material("Bark")
+    mat.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.123  # artist
+    default_colour = tuple(mat.diffuse_color)
+    assert not materials.needs_image(mat, "", "furrowed")
+    assert materials.needs_image(mat, "", "smooth")
+    created = materials.set_material_image(mat, "", materials.bark_texture_key("smooth"))
+    img = _node(mat, "ShaderNodeTexImage").image
+    assert created == [img] and img.name == "TreeGen_Bark_smooth"
+    assert not materials.needs_image(mat, "", "smooth")
+    assert _node(mat, "ShaderNodeBsdfPrincipled").inputs["Roughness"].default_value == pytest.approx(0.123)
+    # The Solid-mode colour follows our image ...
+    assert tuple(mat.diffuse_color) != pytest.approx(default_colour)
+    # ... unless an artist set their own.
+    mat.diffuse_color = (0.9, 0.1, 0.1, 1.0)
+    materials.set_material_image(mat, "", "plated")
+    assert _node(mat, "ShaderNodeTexImage").image.name == "TreeGen_Bark_plated"
+    assert tuple(mat.diffuse_color) == pytest.approx((0.9, 0.1, 0.1, 1.0))
+
+
+def test_ensure_matches_the_kind(clean_scene):
+    birch = materials.ensure_bark_material("Bark", "", "birch")
+    assert materials.ensure_bark_material("Bark", "", "birch") == birch
+    other = materials.ensure_bark_material("Bark", "", "smooth")
+    assert other != birch and materials.texture_of(other) == "smooth"
+
+
+# --- trees: create, regenerate, roll back -------------------------------------------------------
+
+
+def _tree_materials(arm_ob):
+    from treegen_addon.blender import build
+    part = build.tree_parts(arm_ob)[0]
+    return list(part.data.materials)
+
+
+def _tree(context, **kwargs):
+    from treegen_addon.blender import build
+    from treegen_addon.core.params import TreeGrowthProperties
+    params = TreeGrowthProperties(seed=11, **kwargs)
+    arm_ob, _ = build.create_tree(context, params, location=(0, 0, 0))
+    return arm_ob, params
+
+
+def test_tree_kind_reaches_its_materials(scene):
+    arm_ob, _ = _tree(bpy.context, bark_kind="birch", leaf_kind="strap", leaf_tint="spring")
+    bark, leaves = _tree_materials(arm_ob)
+    assert _node(bark, "ShaderNodeTexImage").image.name == "TreeGen_Bark_birch"
+    assert _node(leaves, "ShaderNodeTexImage").image.name == "TreeGen_Leaves_strap_spring"
+
+
+def test_regenerate_repoints_our_materials_and_keeps_edits(scene):
+    import dataclasses
+
+    from treegen_addon.blender import build
+    arm_ob, params = _tree(bpy.context)
+    bark, leaves = _tree_materials(arm_ob)
+    bark.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.321
+    bark.name = "MyBark"
+    build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(
+        params, bark_kind="plated", leaf_kind="oval", leaf_tint="autumn"))
+    assert _tree_materials(arm_ob) == [bark, leaves] and bark.name == "MyBark"
+    assert _node(bark, "ShaderNodeTexImage").image.name == "TreeGen_Bark_plated"
+    assert _node(leaves, "ShaderNodeTexImage").image.name == "TreeGen_Leaves_oval_autumn"
+    assert bark.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value == pytest.approx(0.321)
+    assert len(bpy.data.materials) == 2
+
+
+def test_regenerate_with_user_image_ignores_kind(scene, tmp_path):
+    import dataclasses
+
+    from treegen_addon.blender import build
+    path = _save_png(tmp_path / "bark.png")
+    arm_ob, params = _tree(bpy.context, bark_image=path)
+    bark = _tree_materials(arm_ob)[0]
+    build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(params, bark_kind="birch"))
+    assert bpy.path.abspath(_node(bark, "ShaderNodeTexImage").image.filepath) == path
+    assert "TreeGen_Bark_birch" not in bpy.data.images
+
+
+def test_failed_regenerate_puts_the_old_images_back(scene, monkeypatch):
+    import dataclasses
+
+    from treegen_addon.blender import build
+    arm_ob, params = _tree(bpy.context)
+    bark, leaves = _tree_materials(arm_ob)
+    before = _snapshot()
+    colour = tuple(bark.diffuse_color)
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+    monkeypatch.setattr(build, "_write_tree", broken)
+    with pytest.raises(RuntimeError, match="boom"):
+        build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(
+            params, bark_kind="birch", leaf_kind="palm"))
+    assert _snapshot() == before   # the birch and palm images are gone again
+    assert _node(bark, "ShaderNodeTexImage").image.name == "TreeGen_Bark"
+    assert _node(leaves, "ShaderNodeTexImage").image.name == "TreeGen_Leaves"
+    assert materials.texture_of(bark) == "furrowed" and materials.texture_of(leaves) == "broad"
+    assert tuple(bark.diffuse_color) == pytest.approx(colour)

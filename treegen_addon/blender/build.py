@@ -27,10 +27,12 @@ GROUPED_BONES_LIMIT = 500
 
 
 class Ledger:
-    """Datablocks created during a build, removed again by rollback()."""
+    """Datablocks created during a build, removed again by rollback(), and changes to
+    existing data, undone by it first (most recent first)."""
 
     def __init__(self):
         self.blocks = []
+        self.undos = []
 
     def add(self, block):
         self.blocks.append(block)
@@ -39,7 +41,14 @@ class Ledger:
     def extend(self, blocks):
         self.blocks.extend(blocks)
 
+    def undo(self, restore):
+        """Call ``restore()`` on rollback, before the created datablocks go."""
+        self.undos.append(restore)
+
     def rollback(self):
+        for restore in reversed(self.undos):
+            restore()
+        self.undos.clear()
         # Objects first so their data has no users left when it goes.
         for block in sorted(reversed(self.blocks), key=lambda b: not isinstance(b, bpy.types.Object)):
             try:
@@ -159,10 +168,17 @@ def _parts(model):
         yield "Tree_Mesh", ("mesh", 0), mesh.mesh_whole(model.mesh)
 
 
+def _textures(params) -> tuple[str, str]:
+    """The generated bark and leaf textures ``params`` ask for (their keys)."""
+    return (materials.bark_texture_key(params.bark_kind),
+            materials.leaf_texture_key(params.leaf_kind, params.leaf_tint, params.leaf_color))
+
+
 def _new_materials(params, ledger):
-    bark, created = materials.build_bark_material("Bark", params.bark_image)
+    bark, created = materials.build_bark_material("Bark", params.bark_image, params.bark_kind)
     ledger.extend(created)
-    leaves, created = materials.build_leaf_material("Leaves", params.leaf_image)
+    leaves, created = materials.build_leaf_material(
+        "Leaves", params.leaf_image, params.leaf_kind, params.leaf_tint, params.leaf_color)
     ledger.extend(created)
     return [bark, leaves]
 
@@ -177,14 +193,19 @@ def _current_materials(parts):
 
 
 def _refresh_materials(mats, params, ledger):
-    """Keep existing materials; make missing ones; point ours at a changed image path."""
+    """Keep existing materials; make missing ones; point ours at a changed image path or
+    generated texture (kind, tint, colour). A rollback puts the old images back."""
     bark, leaves = mats
     if bark is None or leaves is None:
         fresh = _new_materials(params, ledger)
         return [bark or fresh[0], leaves or fresh[1]]
-    for mat, path in ((bark, params.bark_image), (leaves, params.leaf_image)):
-        if materials.material_is_treegen(mat) and materials.image_path_of(mat) != path:
-            ledger.extend(materials.set_material_image(mat, path))
+    bark_texture, leaf_texture = _textures(params)   # validates before anything changes
+    for mat, path, texture in ((bark, params.bark_image, bark_texture),
+                               (leaves, params.leaf_image, leaf_texture)):
+        if materials.material_is_treegen(mat) and materials.needs_image(mat, path, texture):
+            restore = materials.image_state(mat)
+            ledger.extend(materials.set_material_image(mat, path, texture))
+            ledger.undo(restore)
     return [bark, leaves]
 
 

@@ -9,16 +9,31 @@ Contract for callers that must be able to undo (the tree builder on a failed bui
 * ``ensure_bark_material`` / ``ensure_leaf_material`` return an existing TreeGen material
   of that name, kind and image source if there is one (so regenerating a tree does not
   pile up ``Bark.001``, ``Bark.002`` ...) and otherwise build one.
-* ``set_material_image(mat, path)`` re-points an existing TreeGen material (keeping an
-  artist's other edits) and returns the datablocks it created; ``image_path_of(mat)``
-  reports the current source, or None once that image has been removed again.
+* ``set_material_image(mat, path, texture)`` re-points an existing TreeGen material
+  (keeping an artist's other edits) and returns the datablocks it created;
+  ``image_path_of(mat)`` reports the current source, or None once that image has been
+  removed again, and ``texture_of(mat)`` the generated texture it asks for.
+  ``needs_image(mat, path, texture)`` says whether it must be re-pointed, and
+  ``image_state(mat)`` returns a function that puts its image back (for a rollback).
 * A bad image path raises ``ValueError`` naming the parameter (``bark_image`` /
-  ``leaf_image``) before anything is created, so a failure leaves nothing behind.
+  ``leaf_image``), a bad kind, tint or colour names ``bark_kind`` / ``leaf_kind`` /
+  ``leaf_tint`` / ``leaf_color``, before anything is created, so a failure leaves nothing
+  behind.
 
-Every material carries ``mat["treegen"] = "bark" | "leaves"`` and
-``mat["treegen_image"] = <the image path as given, "" for generated>``; generated images
-carry ``image["treegen"]`` too. Textures use the mesh's default UV map (the mesh writer
-names it "UVMap").
+Generated textures: the image depends on the kind (and, for leaves, the tint and, when
+the tint is custom, the colour, quantised to 8 bits). ``bark_texture_key(kind)`` and
+``leaf_texture_key(kind, tint, color)`` give its key ("furrowed", "birch", "needles_autumn",
+"broad_custom_3a6b1a"); the default key keeps the plain image name (``TreeGen_Bark``,
+``TreeGen_Leaves``), any other is appended (``TreeGen_Bark_birch``,
+``TreeGen_Leaves_needles_autumn``). The key, kind and tint are tagged on the image, reuse
+and the session's PNG cache go by (part, key), so each variant is generated once.
+
+Every material carries ``mat["treegen"] = "bark" | "leaves"``,
+``mat["treegen_image"] = <the image path as given, "" for generated>`` and
+``mat["treegen_texture"] = <the generated texture's key>`` (used when the path is "");
+generated images carry ``image["treegen"]`` and ``image["treegen_texture"]`` too (images
+and materials from before kinds existed have no key and count as the default). Textures
+use the mesh's default UV map (the mesh writer names it "UVMap").
 
 The leaf alpha goes through Math GREATER_THAN 160/255 before the BSDF Alpha: Blender's
 glTF exporter recognises exactly this pattern and writes ``alphaMode: MASK`` with that
@@ -38,6 +53,8 @@ from ..core import textures
 LEAF_ALPHA_CUTOFF = 160.0 / 255.0
 GENERATED_SIZE = 512
 GENERATED_IMAGE_NAMES = {"bark": "TreeGen_Bark", "leaves": "TreeGen_Leaves"}
+# The texture key whose image keeps the plain name: today's bark and broad leaves.
+DEFAULT_TEXTURES = {"bark": "furrowed", "leaves": "broad"}
 # The parameter (TreeGrowthProperties field) each kind's image path comes from.
 IMAGE_FIELDS = {"bark": "bark_image", "leaves": "leaf_image"}
 IMAGE_NODE_NAME = "TreeGen Image"
@@ -48,32 +65,73 @@ VIEWPORT_COLOURS = {"bark": (0.12, 0.08, 0.05, 1.0), "leaves": (0.08, 0.2, 0.04,
 # --- public API -----------------------------------------------------------------------------
 
 
-def build_bark_material(name: str = "Bark", image_path: str = "") -> tuple[bpy.types.Material, list]:
+def bark_texture_key(kind: str = "furrowed") -> str:
+    """The key of the generated bark of ``kind``; ValueError naming ``bark_kind`` if unknown."""
+    if kind not in textures.BARK_KINDS:
+        raise ValueError(f"bark_kind: unknown bark kind {kind!r}; expected one of "
+                         f"{', '.join(textures.BARK_KINDS)}")
+    return kind
+
+
+def leaf_texture_key(kind: str = "broad", tint: str = "none",
+                 color=textures.DEFAULT_LEAF_COLOR) -> str:
+    """The key of the generated leaf card of ``kind`` and ``tint`` (``color``, sRGB 0..1,
+    only counts for the custom tint); ValueError naming the bad parameter."""
+    if kind not in textures.LEAF_KINDS:
+        raise ValueError(f"leaf_kind: unknown leaf kind {kind!r}; expected one of "
+                         f"{', '.join(textures.LEAF_KINDS)}")
+    if tint not in textures.TINTS:
+        raise ValueError(f"leaf_tint: unknown leaf tint {tint!r}; expected one of "
+                         f"{', '.join(textures.TINTS)}")
+    if tint == "none":
+        return kind
+    if tint != "custom":
+        return f"{kind}_{tint}"
+    try:
+        rgb = [float(c) for c in color]
+    except (TypeError, ValueError):
+        rgb = []
+    if len(rgb) != 3 or not all(0.0 <= c <= 1.0 for c in rgb):
+        raise ValueError(f"leaf_color: expected three values in 0..1, got {color!r}")
+    return f"{kind}_custom_" + "".join(f"{round(c * 255):02x}" for c in rgb)
+
+
+def build_bark_material(name: str = "Bark", image_path: str = "",
+                        kind: str = "furrowed") -> tuple[bpy.types.Material, list]:
     """A new bark material and the datablocks created for it (see the module contract).
 
-    ``image_path`` "" uses the generated, packed "TreeGen_Bark" image (reused if present).
-    Raises ValueError mentioning ``bark_image`` if the file cannot be read.
+    ``image_path`` "" uses the generated, packed bark image of ``kind`` ("TreeGen_Bark" for
+    the default, reused if present). Raises ValueError mentioning ``bark_image`` if the
+    file cannot be read, ``bark_kind`` for an unknown kind.
     """
-    return _build("bark", name, image_path, _wire_bark)
+    return _build("bark", name, image_path, bark_texture_key(kind), _wire_bark)
 
 
-def build_leaf_material(name: str = "Leaves", image_path: str = "") -> tuple[bpy.types.Material, list]:
+def build_leaf_material(name: str = "Leaves", image_path: str = "", kind: str = "broad",
+                        tint: str = "none", color=textures.DEFAULT_LEAF_COLOR
+                        ) -> tuple[bpy.types.Material, list]:
     """A new alpha-clipped, double-sided leaf material and the datablocks created for it.
 
-    ``image_path`` "" uses the generated, packed "TreeGen_Leaves" image (reused if present).
-    Raises ValueError mentioning ``leaf_image`` if the file cannot be read.
+    ``image_path`` "" uses the generated, packed leaf card of ``kind`` and ``tint``
+    ("TreeGen_Leaves" for the default, reused if present). Raises ValueError mentioning
+    ``leaf_image`` if the file cannot be read, or the bad kind, tint or colour parameter.
     """
-    return _build("leaves", name, image_path, _wire_leaves)
+    return _build("leaves", name, image_path, leaf_texture_key(kind, tint, color), _wire_leaves)
 
 
-def ensure_bark_material(name: str = "Bark", image_path: str = "") -> bpy.types.Material:
+def ensure_bark_material(name: str = "Bark", image_path: str = "",
+                         kind: str = "furrowed") -> bpy.types.Material:
     """The TreeGen bark material called ``name`` with this image source; built if missing."""
-    return _existing("bark", name, image_path) or build_bark_material(name, image_path)[0]
+    return (_existing("bark", name, image_path, bark_texture_key(kind))
+            or build_bark_material(name, image_path, kind)[0])
 
 
-def ensure_leaf_material(name: str = "Leaves", image_path: str = "") -> bpy.types.Material:
+def ensure_leaf_material(name: str = "Leaves", image_path: str = "", kind: str = "broad",
+                         tint: str = "none", color=textures.DEFAULT_LEAF_COLOR
+                         ) -> bpy.types.Material:
     """The TreeGen leaf material called ``name`` with this image source; built if missing."""
-    return _existing("leaves", name, image_path) or build_leaf_material(name, image_path)[0]
+    return (_existing("leaves", name, image_path, leaf_texture_key(kind, tint, color))
+            or build_leaf_material(name, image_path, kind, tint, color)[0])
 
 
 def material_is_treegen(mat, kind: str | None = None) -> bool:
@@ -97,24 +155,65 @@ def image_path_of(mat) -> str | None:
     return mat.get("treegen_image")
 
 
-def set_material_image(mat, image_path: str) -> list:
-    """Point a TreeGen material's image node at ``image_path`` ("" = generated texture).
+def texture_of(mat) -> str:
+    """The key of the generated texture ``mat`` asks for (shown when its path is "")."""
+    return mat.get("treegen_texture", DEFAULT_TEXTURES.get(mat.get("treegen"), ""))
+
+
+def needs_image(mat, image_path: str, texture: str) -> bool:
+    """Whether a TreeGen material must be re-pointed to show ``image_path`` (or, for "",
+    the generated ``texture``)."""
+    if image_path_of(mat) != image_path:
+        return True
+    return not image_path and texture_of(mat) != texture
+
+
+def set_material_image(mat, image_path: str, texture: str | None = None) -> list:
+    """Point a TreeGen material's image node at ``image_path`` ("" = the generated texture
+    ``texture``, a key from ``bark_texture_key`` / ``leaf_texture_key``; None keeps the one
+    the material asks for).
 
     Returns the datablocks created (the image, if it was not loaded before). A bad path
     raises ValueError naming the parameter and changes nothing. If an artist removed the
-    image node, their node tree is left alone and only the recorded source changes.
+    image node, their node tree is left alone and only the recorded source changes. The
+    Solid-mode colour follows a generated image unless an artist changed it.
     """
     kind = mat.get("treegen")
     if kind not in IMAGE_FIELDS:
         raise ValueError(f"material {mat.name!r} was not made by TreeGen")
+    texture = texture_of(mat) if texture is None else texture
     node = _treegen_image_node(mat)
     created = []
     if node is not None:
-        image, is_new = _image(kind, image_path)
+        image, is_new = _image(kind, image_path, texture)
         created = [image] if is_new else []
+        old = node.image
         node.image = image
+        if old is not None and _same_colour(mat.diffuse_color, _viewport_colour(kind, old)):
+            mat.diffuse_color = _viewport_colour(kind, image)
     mat["treegen_image"] = image_path
+    mat["treegen_texture"] = texture
     return created
+
+
+def image_state(mat):
+    """A function that puts ``mat``'s image, recorded source and Solid-mode colour back as
+    they are now: a rollback calls it before removing the images created since."""
+    node = _treegen_image_node(mat)
+    image = node.image if node is not None else None
+    path, texture = mat.get("treegen_image"), mat.get("treegen_texture")
+    colour = tuple(mat.diffuse_color)
+
+    def restore():
+        if node is not None:
+            node.image = image
+        for key, value in (("treegen_image", path), ("treegen_texture", texture)):
+            if value is None:
+                mat.pop(key, None)
+            else:
+                mat[key] = value
+        mat.diffuse_color = colour
+    return restore
 
 
 def remove_datablocks(blocks) -> None:
@@ -128,11 +227,12 @@ def remove_datablocks(blocks) -> None:
 # --- building -------------------------------------------------------------------------------
 
 
-def _build(kind: str, name: str, image_path: str, wire) -> tuple[bpy.types.Material, list]:
+def _build(kind: str, name: str, image_path: str, texture: str, wire
+           ) -> tuple[bpy.types.Material, list]:
     created: list = []
     # The image first: it is the step that can fail on user input, and failing before
     # the material exists means there is nothing to clean up.
-    image, image_is_new = _image(kind, image_path)
+    image, image_is_new = _image(kind, image_path, texture)
     if image_is_new:
         created.append(image)
     try:
@@ -140,6 +240,7 @@ def _build(kind: str, name: str, image_path: str, wire) -> tuple[bpy.types.Mater
         created.append(mat)
         mat["treegen"] = kind
         mat["treegen_image"] = image_path
+        mat["treegen_texture"] = texture
         wire(mat, _fresh_node_tree(mat), image)
     except Exception:
         remove_datablocks(created)
@@ -147,9 +248,10 @@ def _build(kind: str, name: str, image_path: str, wire) -> tuple[bpy.types.Mater
     return mat, created
 
 
-def _existing(kind: str, name: str, image_path: str):
+def _existing(kind: str, name: str, image_path: str, texture: str):
     mat = bpy.data.materials.get(name)
-    if material_is_treegen(mat, kind) and mat.get("treegen_image") == image_path:
+    if (material_is_treegen(mat, kind) and mat.get("treegen_image") == image_path
+            and (image_path or texture_of(mat) == texture)):
         return mat
     return None
 
@@ -233,14 +335,18 @@ def _viewport_colour(kind: str, image):
     return tuple(mean) if mean is not None else VIEWPORT_COLOURS[kind]
 
 
+def _same_colour(a, b) -> bool:
+    return all(abs(x - y) < 1e-6 for x, y in zip(a, b))
+
+
 # --- images ---------------------------------------------------------------------------------
 
 
-def _image(kind: str, image_path: str):
+def _image(kind: str, image_path: str, texture: str):
     """(image, created_now) for ``kind``: the user's file, or the generated texture."""
     if image_path:
         return _load_user_image(kind, image_path)
-    return _generated_image(kind)
+    return _generated_image(kind, texture)
 
 
 def _load_user_image(kind: str, image_path: str):
@@ -263,51 +369,71 @@ def _load_user_image(kind: str, image_path: str):
 
 
 # Generating and PNG-encoding a 512 px texture costs ~0.25 s; loading its PNG back takes under
-# a millisecond. The first generated image of each kind in a session fills this cache.
+# a millisecond. The first generated image of each (part, key) in a session fills this cache.
 _png_cache: dict = {}
 
 
-def _generated_image(kind: str):
+def _image_name(kind: str, texture: str) -> str:
+    base = GENERATED_IMAGE_NAMES[kind]
+    return base if texture == DEFAULT_TEXTURES[kind] else f"{base}_{texture}"
+
+
+def _texture_spec(texture: str) -> tuple[str, str, tuple]:
+    """(kind, tint, color) from a texture key (see ``leaf_texture_key``)."""
+    kind, _, rest = texture.partition("_")
+    tint, _, hex_colour = rest.partition("_")
+    color = textures.DEFAULT_LEAF_COLOR
+    if hex_colour:
+        color = tuple(int(hex_colour[i:i + 2], 16) / 255 for i in (0, 2, 4))
+    return kind, tint or "none", color
+
+
+def _generated_image(kind: str, texture: str):
     for image in bpy.data.images:
-        if image.get("treegen") == kind and image.get("treegen_size") == GENERATED_SIZE:
+        if (image.get("treegen") == kind and image.get("treegen_size") == GENERATED_SIZE
+                and image.get("treegen_texture", DEFAULT_TEXTURES[kind]) == texture):
             return image, False
-    if kind in _png_cache:
-        return _image_from_png(kind, *_png_cache[kind]), True
-    image = _render_generated(kind)
-    _png_cache[kind] = (bytes(image.packed_file.data), list(image["treegen_mean"]))
+    if (kind, texture) in _png_cache:
+        return _image_from_png(kind, texture, *_png_cache[kind, texture]), True
+    image = _render_generated(kind, texture)
+    _png_cache[kind, texture] = (bytes(image.packed_file.data), list(image["treegen_mean"]))
     return image, True
 
 
-def _render_generated(kind: str):
-    make = textures.bark_texture if kind == "bark" else textures.leaf_cluster_texture
-    pixels = make(GENERATED_SIZE, seed=0)
+def _render_generated(kind: str, texture: str):
+    name, tint, color = _texture_spec(texture)
+    if kind == "bark":
+        pixels = textures.bark_texture(GENERATED_SIZE, seed=0, kind=name)
+    else:
+        pixels = textures.leaf_texture(name, GENERATED_SIZE, seed=0, tint=tint, color=color)
     height, width = pixels.shape[:2]
-    image = bpy.data.images.new(GENERATED_IMAGE_NAMES[kind], width, height, alpha=True)
+    image = bpy.data.images.new(_image_name(kind, texture), width, height, alpha=True)
     try:
         image.pixels.foreach_set(pixels.ravel())
         # Packing stores the pixels in the .blend (as PNG) and lets glTF embed them.
         image.pack()
-        _tag_generated(image, kind, _mean_colour(pixels))
+        _tag_generated(image, kind, texture, _mean_colour(pixels))
     except Exception:
         bpy.data.images.remove(image)
         raise
     return image
 
 
-def _image_from_png(kind: str, png: bytes, mean: list):
+def _image_from_png(kind: str, texture: str, png: bytes, mean: list):
     """A packed image from cached PNG bytes, through a temporary file that is removed again
     (images.load is the API's one way to turn encoded bytes into an image)."""
+    name = _image_name(kind, texture)
     path = os.path.join(bpy.app.tempdir or os.path.dirname(__file__),
-                        f"treegen_{kind}_{os.getpid()}.png")
+                        f"treegen_{kind}_{texture}_{os.getpid()}.png")
     with open(path, "wb") as f:
         f.write(png)
     try:
         image = bpy.data.images.load(path)
         try:
             image.pack()
-            image.name = GENERATED_IMAGE_NAMES[kind]
-            image.filepath_raw = f"//{GENERATED_IMAGE_NAMES[kind]}.png"
-            _tag_generated(image, kind, mean)
+            image.name = name
+            image.filepath_raw = f"//{name}.png"
+            _tag_generated(image, kind, texture, mean)
         except Exception:
             bpy.data.images.remove(image)
             raise
@@ -316,10 +442,14 @@ def _image_from_png(kind: str, png: bytes, mean: list):
     return image
 
 
-def _tag_generated(image, kind: str, mean: list):
+def _tag_generated(image, kind: str, texture: str, mean: list):
+    name, tint, _ = _texture_spec(texture)
     image["treegen"] = kind
     image["treegen_size"] = GENERATED_SIZE
     image["treegen_mean"] = mean
+    image["treegen_texture"] = texture
+    image["treegen_kind"] = name
+    image["treegen_tint"] = tint
 
 
 def _mean_colour(pixels: np.ndarray) -> list[float]:
