@@ -1,5 +1,6 @@
 """Bark and leaf materials: node wiring, images, failure cleanup and glTF export."""
 
+import dataclasses
 import json
 import struct
 import warnings
@@ -8,8 +9,10 @@ import bpy
 import numpy as np
 import pytest
 
+from treegen_addon.blender import build as tree_build
 from treegen_addon.blender import materials
 from treegen_addon.core import textures
+from treegen_addon.core.params import TreeGrowthProperties
 
 CUTOFF = 160 / 255
 
@@ -411,7 +414,8 @@ def test_set_material_image_changes_kind_and_keeps_edits(clean_scene):
     img = _node(mat, "ShaderNodeTexImage").image
     assert created == [img] and img.name == "TreeGen_Bark_smooth"
     assert not materials.needs_image(mat, "", "smooth")
-    assert _node(mat, "ShaderNodeBsdfPrincipled").inputs["Roughness"].default_value == pytest.approx(0.123)
+    roughness = _node(mat, "ShaderNodeBsdfPrincipled").inputs["Roughness"].default_value
+    assert roughness == pytest.approx(0.123)
     # The Solid-mode colour follows our image ...
     assert tuple(mat.diffuse_color) != pytest.approx(default_colour)
     # ... unless an artist set their own.
@@ -432,16 +436,13 @@ def test_ensure_matches_the_kind(clean_scene):
 
 
 def _tree_materials(arm_ob):
-    from treegen_addon.blender import build
-    part = build.tree_parts(arm_ob)[0]
+    part = tree_build.tree_parts(arm_ob)[0]
     return list(part.data.materials)
 
 
 def _tree(context, **kwargs):
-    from treegen_addon.blender import build
-    from treegen_addon.core.params import TreeGrowthProperties
     params = TreeGrowthProperties(seed=11, **kwargs)
-    arm_ob, _ = build.create_tree(context, params, location=(0, 0, 0))
+    arm_ob, _ = tree_build.create_tree(context, params, location=(0, 0, 0))
     return arm_ob, params
 
 
@@ -453,38 +454,30 @@ def test_tree_kind_reaches_its_materials(scene):
 
 
 def test_regenerate_repoints_our_materials_and_keeps_edits(scene):
-    import dataclasses
-
-    from treegen_addon.blender import build
     arm_ob, params = _tree(bpy.context)
     bark, leaves = _tree_materials(arm_ob)
     bark.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value = 0.321
     bark.name = "MyBark"
-    build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(
+    tree_build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(
         params, bark_kind="plated", leaf_kind="oval", leaf_tint="autumn"))
     assert _tree_materials(arm_ob) == [bark, leaves] and bark.name == "MyBark"
     assert _node(bark, "ShaderNodeTexImage").image.name == "TreeGen_Bark_plated"
     assert _node(leaves, "ShaderNodeTexImage").image.name == "TreeGen_Leaves_oval_autumn"
-    assert bark.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value == pytest.approx(0.321)
+    roughness = bark.node_tree.nodes["Principled BSDF"].inputs["Roughness"].default_value
+    assert roughness == pytest.approx(0.321)
     assert len(bpy.data.materials) == 2
 
 
 def test_regenerate_with_user_image_ignores_kind(scene, tmp_path):
-    import dataclasses
-
-    from treegen_addon.blender import build
     path = _save_png(tmp_path / "bark.png")
     arm_ob, params = _tree(bpy.context, bark_image=path)
     bark = _tree_materials(arm_ob)[0]
-    build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(params, bark_kind="birch"))
+    tree_build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(params, bark_kind="birch"))
     assert bpy.path.abspath(_node(bark, "ShaderNodeTexImage").image.filepath) == path
     assert "TreeGen_Bark_birch" not in bpy.data.images
 
 
 def test_failed_regenerate_puts_the_old_images_back(scene, monkeypatch):
-    import dataclasses
-
-    from treegen_addon.blender import build
     arm_ob, params = _tree(bpy.context)
     bark, leaves = _tree_materials(arm_ob)
     before = _snapshot()
@@ -492,9 +485,9 @@ def test_failed_regenerate_puts_the_old_images_back(scene, monkeypatch):
 
     def broken(*args, **kwargs):
         raise RuntimeError("boom")
-    monkeypatch.setattr(build, "_write_tree", broken)
+    monkeypatch.setattr(tree_build, "_write_tree", broken)
     with pytest.raises(RuntimeError, match="boom"):
-        build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(
+        tree_build.regenerate_tree(bpy.context, arm_ob, dataclasses.replace(
             params, bark_kind="birch", leaf_kind="palm"))
     assert _snapshot() == before   # the birch and palm images are gone again
     assert _node(bark, "ShaderNodeTexImage").image.name == "TreeGen_Bark"

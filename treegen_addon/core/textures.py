@@ -790,7 +790,8 @@ def _needle_spray(card: _Card, start, direction, length: float, bend: float, nee
             h = _hash01(j.astype(np.int64), side * 2 + layer * 4 + index * 16, seed)
             aj = (j + off + 0.3 * (h - 0.5)) * spacing
             # Needles are shorter near the twig's tip and vary a little one by one.
-            lj = needle * share * (0.8 + 0.35 * h) * (0.55 + 0.45 * _ramp((length - aj) / length, 0.0, 0.25))
+            taper = 0.55 + 0.45 * _ramp((length - aj) / length, 0.0, 0.25)
+            lj = needle * share * (0.8 + 0.35 * h) * taper
             dist = np.abs(root - aj) * sin_t
             w = half * width * np.sqrt(np.clip(1.0 - rr / lj, 0.0, 1.0)) + 0.35 * pixel
             # Half a pixel of soft edge, not one: needles are so thin that a full pixel
