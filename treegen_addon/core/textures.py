@@ -329,7 +329,13 @@ def _bark_plated(size: int, seed: int) -> np.ndarray:
     uw = u + 0.04 * (_fbm(grid, 8, 8, seed + 1, 3) - 0.5)
     vw = v + 0.06 * (_fbm(grid, 8, 8, seed + 2, 3) - 0.5)
     f1, f2, cell = _worley(uw, vw, 7, 3, seed + 3)
-    gap = f2 - f1                        # 0 on a boundary between two plates
+    # Distance to the boundary between two plates, in pixels: f2 - f1 is 0 there and grows
+    # at a rate that depends on the boundary's direction (the cells are stretched), so
+    # divide by its slope (periodic central differences keep the tiling exact).
+    gap = f2 - f1
+    slope = np.hypot(np.roll(gap, -1, 1) - np.roll(gap, 1, 1),
+                     np.roll(gap, -1, 0) - np.roll(gap, 1, 0)) / 2.0
+    gap_px = gap / np.maximum(slope, 1e-6)
     # Per plate: how fresh (orange) or weathered (grey-brown) its surface is.
     fresh = _hash01(cell, np.zeros_like(cell), seed + 5)
     # Flakes: terraces of a noise stretched round the stem, so the layers' rims run
@@ -343,7 +349,8 @@ def _bark_plated(size: int, seed: int) -> np.ndarray:
     grain = _fbm(grid, 64, 32, seed + 7, 2)
     rgb = rgb * (0.88 + 0.24 * grain)[..., None]
     # Fissures: dark where plates meet, the plate sides shading down into them.
-    rgb = _mix(PINE_FISSURE, rgb, _ramp(gap, 0.008, 0.03))
+    width = size / 512.0                 # the fissures scale with the image
+    rgb = _mix(PINE_FISSURE, rgb, _ramp(gap_px, 3.0 * width, 12.0 * width))
     return _rgba(rgb, np.ones_like(u))
 
 
