@@ -74,7 +74,7 @@ def bark_texture_key(kind: str = "furrowed") -> str:
 
 
 def leaf_texture_key(kind: str = "broad", tint: str = "none",
-                 color=textures.DEFAULT_LEAF_COLOR) -> str:
+                     color=textures.DEFAULT_LEAF_COLOR) -> str:
     """The key of the generated leaf card of ``kind`` and ``tint`` (``color``, sRGB 0..1,
     only counts for the custom tint); ValueError naming the bad parameter."""
     if kind not in textures.LEAF_KINDS:
