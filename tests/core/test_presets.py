@@ -62,7 +62,8 @@ def shape(model) -> dict:
         "widest_at": (int(np.argmax(slices)) + 0.5) / SLICES,
         "top_width": slices[int(SLICES * 2 / 3):].max(),
         "below_half": float((pos[:, 2] < z0 + height / 2).mean()),
-        "hanging": float((n.position[tips, 2] < start_z - 0.05 * height).mean()),
+        "hanging": float((n.position[tips, 2] < start_z - 0.05 * height).mean())
+                   if len(tips) else 0.0,
         "leaves_hanging": _leaves_hanging(model, 0.05 * height),
         "roots": int((b.parent_node < 0).sum()),
         "branches": model.stats["branches"],

@@ -373,3 +373,16 @@ def test_shape_controls_are_deterministic():
     a, b = tree(9, **kw), tree(9, **kw)
     assert np.array_equal(a.mesh.positions, b.mesh.positions)
     assert np.array_equal(a.nodes.direction, b.nodes.direction)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_branch_radius_scale_thins_new_branches(seed):
+    m = tree(seed, branch_radius_scale=0.4)
+    n, p = m.nodes, m.params
+    s = np.array(p.root_dimensions[:2]) / p.max_iteration_count   # the chapter's one step
+    begins = [b for b in np.flatnonzero((n.type == BEGIN) & (n.parent >= 0))
+              if not ends_at_split(n, n.parent[b])]
+    assert begins
+    for b in begins:
+        chapter = n.dimensions[n.parent[b], :2] - 4.0 * s
+        assert np.allclose(n.dimensions[b, :2], 0.4 * chapter, rtol=1e-12)

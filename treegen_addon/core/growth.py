@@ -254,7 +254,8 @@ class _Grower:
         k = BRANCH_STEP_SCALE
         sx, sy, sz = branch.step
         position = _add(self.pos[node], _scale(self.dir[node], dims[2]))
-        start_dims = (dims[0] - sx * k, dims[1] - sy * k, dims[2] - sz * k)
+        start_dims = self.shape.start_radii((dims[0] - sx * k, dims[1] - sy * k,
+                                             dims[2] - sz * k), fork)
         state = self.shape.new_branch_budget(branch, iteration, start_dims, position, fork)
         uid = self.new_node(BEGIN, node, position, self.dir[node], self.right[node],
                             start_dims, iteration, 0, state.order)

@@ -169,6 +169,10 @@ class TreeGrowthProperties:
         1.0, "The split chances are multiplied by this once per branch order (1: the chapter, "
         "every order alike); lower values keep side branches simpler than the trunk",
         section="Shape", lo=0.0, hi=1.0)
+    branch_radius_scale: float = _p(
+        1.0, "New branches start this fraction as thick as the chapter makes them (four "
+        "taper steps under their parent); thin side branches for conifers and palms",
+        section="Shape", lo=0.05, hi=1.0)
     crown_shape: str = _p(
         "none", "Crown envelope: the length budget of a branch from the trunk is scaled by "
         "this function of its start height (Weber-Penn shapes; none: the chapter)",

@@ -92,8 +92,8 @@ class Shape:
         if budget >= remaining:
             return BranchState(order, parent.end, parent.step)
         # Taper to a point within the budget: the step that takes the start radius to 0 in
-        # ``budget`` continuations, never gentler than the parent's.
-        k = max(1.0, dims[0] / (parent.step[0] * budget), dims[1] / (parent.step[1] * budget))
+        # ``budget`` continuations.
+        k = max(dims[0] / (parent.step[0] * budget), dims[1] / (parent.step[1] * budget))
         step = (parent.step[0] * k, parent.step[1] * k, parent.step[2] * k)
         return BranchState(order, iteration + budget, step)
 
@@ -128,6 +128,14 @@ class Shape:
                 and order == 0):
             return self.p.whorl_branches
         return count
+
+    def start_radii(self, dims: tuple, fork: bool) -> tuple:
+        """A new branch's start dims: the chapter's radii times branch_radius_scale (a fork
+        carries its parent on at the chapter's radii); the length is the chapter's."""
+        scale = self.p.branch_radius_scale
+        if scale == 1.0 or fork:
+            return dims
+        return (dims[0] * scale, dims[1] * scale, dims[2])
 
     def split_scale(self, order: int) -> float:
         """Factor on the split chances of a node of this order (1 for the chapter)."""
