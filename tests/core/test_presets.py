@@ -226,7 +226,7 @@ def test_dead_tree_has_no_leaves():
     for seed in SEEDS:
         model = grown("dead_tree", seed)
         assert model.stats["fronds"] == 0 and (model.mesh.material_index == 0).all()
-        assert model.stats["branches"] > 20
+        assert model.stats["branches"] > 12
 
 
 def test_bush_is_a_low_dome_of_many_stems():

@@ -199,7 +199,7 @@ class _Grower:
                 and p.min_split_size <= dims[0] <= p.max_split_size
                 and p.min_split_size <= dims[1] <= p.max_split_size):
             # Three independent draws, in order; the last success wins.
-            scale = self.shape.split_scale(branch.order) if branch.order else 1.0
+            scale = self.shape.split_scale(branch.order)   # 1 on a trunk, and in the chapter
             if self.chance(p.two_split_chance * scale):
                 new_count = 2
             if self.chance(p.three_split_chance * scale):
@@ -254,9 +254,10 @@ class _Grower:
         k = BRANCH_STEP_SCALE
         sx, sy, sz = branch.step
         position = _add(self.pos[node], _scale(self.dir[node], dims[2]))
-        start_dims = self.shape.start_radii((dims[0] - sx * k, dims[1] - sy * k,
-                                             dims[2] - sz * k), fork)
-        state = self.shape.new_branch_budget(branch, iteration, start_dims, position, fork)
+        chapter_dims = (dims[0] - sx * k, dims[1] - sy * k, dims[2] - sz * k)
+        start_dims = self.shape.start_radii(chapter_dims, fork)
+        state = self.shape.new_branch_budget(branch, iteration, chapter_dims, start_dims,
+                                             position, fork)
         uid = self.new_node(BEGIN, node, position, self.dir[node], self.right[node],
                             start_dims, iteration, 0, state.order)
         turn = self.shape.placement_turn(branch.placed, *place)

@@ -75,10 +75,11 @@ class Shape:
         return BranchState(0, self.p.max_iteration_count, self.step)
 
     def new_branch_budget(self, parent: BranchState, iteration: int, dims: tuple,
-                          position: tuple, fork: bool) -> BranchState:
-        """The state of a branch started at ``iteration`` beside a node of ``parent``, with
-        start ``dims`` and ``position``. The chapter: the parent's end and step. A ``fork``
-        (the parent ends at this split) carries the parent on: same order, end and step."""
+                          radii: tuple, position: tuple, fork: bool) -> BranchState:
+        """The state of a branch started at ``iteration`` beside a node of ``parent``, at
+        ``position``, with the chapter's start ``dims`` and its own start ``radii`` (see
+        start_radii). The chapter: the parent's end and step. A ``fork`` (the parent ends
+        at this split) carries the parent on: same order, end and step."""
         if fork:
             return BranchState(parent.order, parent.end, parent.step)
         order = parent.order + 1
@@ -87,15 +88,17 @@ class Shape:
         fraction = self.ratios[min(order, 3) - 1]
         if order == 1:
             fraction *= self.envelope(position)
-        remaining = parent.end - iteration
-        budget = max(1, int(math.floor(fraction * remaining + 0.5)))
-        if budget >= remaining:
+        if fraction >= 1.0:
             return BranchState(order, parent.end, parent.step)
-        # Taper to a point within the budget: the step that takes the start radius to 0 in
-        # ``budget`` continuations.
-        k = max(dims[0] / (parent.step[0] * budget), dims[1] / (parent.step[1] * budget))
-        step = (parent.step[0] * k, parent.step[1] * k, parent.step[2] * k)
-        return BranchState(order, iteration + budget, step)
+        # A share of what the parent has left, but never longer than the chapter's branch
+        # (which runs until the parent's end or until its radius runs out).
+        step = parent.step
+        natural = min(parent.end - iteration, dims[0] / step[0], dims[1] / step[1])
+        share = math.floor(fraction * (parent.end - iteration) + 0.5)
+        budget = max(1, int(min(share, math.floor(natural))))
+        # Taper to a point in exactly ``budget`` continuations.
+        k = max(radii[0] / (step[0] * budget), radii[1] / (step[1] * budget))
+        return BranchState(order, iteration + budget, (step[0] * k, step[1] * k, step[2] * k))
 
     def envelope(self, position: tuple) -> float:
         """The crown shape's ratio for a branch starting at ``position`` (height along the
