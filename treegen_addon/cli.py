@@ -51,7 +51,7 @@ IMAGE_SUFFIX = "_image"       # parameters holding an image path ("" = generated
 # field. Everything else is reachable with --set FIELD=VALUE.
 FIELD_OPTIONS = {"seed": "--seed", "lod": "--lod", "max_bones": "--max-bones"}
 # Bool parameters that default to on and have an --no-... switch.
-NEGATED_OPTIONS = {"wind_enabled": "--no-wind"}
+NEGATED_OPTIONS = {"wind_enabled": "--no-wind", "shader_wind": "--no-shader-wind"}
 
 KIND_METAVAR = {"bool": "true|false", "int": "INT", "float": "NUMBER", "vector": "X,Y,Z",
                 "str": "TEXT"}

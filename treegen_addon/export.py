@@ -67,6 +67,10 @@ GLTF_WANTED = {
     "export_materials": 'EXPORT', "export_image_format": 'AUTO',
     "export_texcoords": True, "export_normals": True, "export_tangents": False,
     "export_unused_images": False, "export_unused_textures": False,
+    # Shader-wind data (core/vertex_wind.py): the active colour attribute, TreeWind, as
+    # COLOR_0 with alpha (the exporter's MATERIAL mode would put a white COLOR_0 first and the
+    # data in COLOR_1); the second UV map, WindUV, goes out as TEXCOORD_1 by itself.
+    "export_vertex_color": 'ACTIVE', "export_all_vertex_colors": False,
     # Skin: one skin for the armature, at most 4 influences (ours are rigid: 1 joint,
     # weight 1.0). The armature object node is dropped when the rig has one root bone, so
     # the skinned mesh node is a scene root (else the validator warns
@@ -100,7 +104,8 @@ GLTF_WANTED = {
 # FBX for game engines (Unity, Unreal): Y up / -Z forward, real-world scale baked in
 # (FBX_SCALE_ALL: unit scale 1 in the file, no 100x on the root), no leaf bones, deform
 # bones only, one baked take per action over the action's frame range (not the scene's),
-# start and end always keyed so the loop closes, textures embedded in the file.
+# start and end always keyed so the loop closes, textures embedded in the file; vertex
+# colours (the shader-wind data) as they are stored, linear, not converted to sRGB.
 FBX_WANTED = {
     "use_selection": False, "use_visible": False, "use_active_collection": False,
     "object_types": {'ARMATURE', 'MESH'},
@@ -108,7 +113,7 @@ FBX_WANTED = {
     "use_space_transform": True, "bake_space_transform": False,
     "axis_forward": '-Z', "axis_up": 'Y',
     "use_mesh_modifiers": True, "mesh_smooth_type": 'FACE', "use_tspace": False,
-    "use_triangles": False, "use_custom_props": False, "colors_type": 'NONE',
+    "use_triangles": False, "use_custom_props": False, "colors_type": 'LINEAR',
     "add_leaf_bones": False, "primary_bone_axis": 'Y', "secondary_bone_axis": 'X',
     "use_armature_deform_only": True, "armature_nodetype": 'NULL',
     "bake_anim": True, "bake_anim_use_all_bones": True, "bake_anim_use_nla_strips": False,

@@ -14,6 +14,7 @@ import numpy as np
 import bpy
 
 from ..core.model import MeshArrays
+from ..core.vertex_wind import COLOR_NAME as WIND_COLOR_NAME, UV_NAME as WIND_UV_NAME
 
 UV_NAME = "UVMap"
 
@@ -41,6 +42,8 @@ def _part(a: MeshArrays, vs: slice, fs: slice, v0: int) -> dict:
         "material_index": a.material_index[fs],
         "smooth": a.smooth[fs],
         "vertex_bone": a.vertex_bone[vs],
+        "wind_color": None if a.wind_color is None else a.wind_color[vs],
+        "wind_uv": None if a.wind_uv is None else a.wind_uv[vs],
     }
 
 
@@ -91,7 +94,25 @@ def _write_faces(me, part: dict):
     uv.data.foreach_set("vector", np.ascontiguousarray(part["corner_uv"], np.float32).ravel())
     _face_attribute(me, "material_index", "INT", part["material_index"].astype(np.int32))
     _face_attribute(me, "sharp_face", "BOOLEAN", ~part["smooth"])
+    _write_wind_data(me, part, triangles)
     me.update()
+
+
+def _write_wind_data(me, part: dict, triangles: np.ndarray):
+    """The shader-wind channels (core/vertex_wind.py): a point colour attribute, made the
+    active and render colour so the exporters write it (glTF COLOR_0, FBX vertex colours),
+    and a second UV map after the bark's (glTF TEXCOORD_1); the bark UVs stay active."""
+    if part.get("wind_color") is None:
+        return
+    colors = me.color_attributes.new(WIND_COLOR_NAME, 'FLOAT_COLOR', 'POINT')
+    colors.data.foreach_set("color", np.ascontiguousarray(part["wind_color"], np.float32).ravel())
+    me.color_attributes.active_color = colors
+    me.color_attributes.render_color_index = me.color_attributes.active_color_index
+    uv = me.attributes.new(WIND_UV_NAME, 'FLOAT2', 'CORNER')
+    corner = np.ascontiguousarray(part["wind_uv"][triangles.ravel()], np.float32)
+    uv.data.foreach_set("vector", corner.ravel())
+    me.uv_layers.active = me.uv_layers[UV_NAME]
+    me.uv_layers[UV_NAME].active_render = True
 
 
 def _face_attribute(me, name, kind, values):

@@ -11,6 +11,7 @@ from .mesh import build_mesh
 from .model import FROND, TreeModel
 from .params import TreeGrowthProperties
 from .skeleton import build_skeleton
+from .vertex_wind import with_vertex_wind
 from .wind import build_wind
 
 
@@ -27,6 +28,8 @@ def build_tree(params: TreeGrowthProperties) -> TreeModel:
     bones, governing = build_skeleton(nodes, used.bone_resolution, used.max_bones)
     mesh = build_mesh(nodes, governing, used, len(branches.begin))
     lods = build_lods(nodes, governing, used, len(branches.begin), mesh) if used.lod else []
+    if used.shader_wind:
+        with_vertex_wind([mesh] + lods, nodes, used.max_iteration_count)
     wind = build_wind(bones, used) if used.wind_enabled else None
     stats = {
         "nodes": len(nodes),

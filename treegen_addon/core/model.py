@@ -97,6 +97,11 @@ class MeshArrays:
     vertex_node: np.ndarray     # (V,) int32: the node each vertex was made for
     branch_vertex_range: np.ndarray  # (Nb, 2) int64: start, count of each branch's vertices
     branch_face_range: np.ndarray    # (Nb, 2) int64: start, count of each branch's triangles
+    # Engine data beyond the chapter (None when its option is off):
+    wind_color: np.ndarray | None = None    # (V, 4) float32 shader-wind colour (vertex_wind.py)
+    wind_uv: np.ndarray | None = None       # (V, 2) float32 shader-wind second UV
+    skin_bones: np.ndarray | None = None    # (V, 4) int32 bones of blended joints (skin.py),
+    skin_weights: np.ndarray | None = None  # (V, 4) float32 their weights, sorted, sum 1
 
     @property
     def vertex_count(self) -> int:

@@ -217,6 +217,13 @@ class TreeGrowthProperties:
         0, "Extra levels of detail built from the same tree and armature (Tree_LOD0, "
         "Tree_LOD1, ...), each about half the triangles of the one before",
         section="Mesh & Bones", lo=0, hi=6, seed_name=None)
+    # Engine data (beyond the chapter): per-vertex data for game engines; the tree's
+    # geometry, bones and wind stay as they are.
+    shader_wind: bool = _p(
+        True, "Write shader-wind vertex data for engines that sway foliage in the vertex "
+        "shader: a colour attribute TreeWind (edge flutter, branch phase, branch bend, "
+        "ambient occlusion) and a second UV map WindUV (main bend, movement); see "
+        "docs/export.md", section="Mesh & Bones")
 
     # --- Leaves ------------------------------------------------------------------------
     include_fronds: bool = _p(

@@ -1,0 +1,167 @@
+"""Shader-wind vertex data: per-vertex channels that game foliage shaders read to sway a tree
+without its skeleton (GPU Gems 3, ch. 16, "Vegetation Procedural Animation and Shading in
+Crysis"; Unity's tree shaders use the same ideas).
+
+The layout is defined once, here (``COLOR_CHANNELS``, ``UV_CHANNELS``), and described in
+docs/export.md, which a test keeps in step with this table. Every value is computed from the
+node arrays the bones are grown from, so the shader wind and the baked skeletal sway agree on
+which parts move and how much:
+
+* colour (glTF ``COLOR_0``, FBX vertex colours, Blender colour attribute ``TreeWind``):
+  R edge flutter, G branch phase, B branch bend, A ambient occlusion;
+* second UV map (glTF ``TEXCOORD_1``, Blender UV map ``WindUV``): U main bend, V movement.
+
+All channels lie in [0, 1]. Nothing here changes the mesh itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import BEGIN, FROND, MeshArrays, Nodes
+from .skeleton import chain_order
+
+COLOR_NAME = "TreeWind"
+UV_NAME = "WindUV"
+
+# (channel, name, meaning) - the order is the order of the components.
+COLOR_CHANNELS = (
+    ("R", "edge flutter", "0 on bark and at a leaf card's stalk, rising to 1 at the card's "
+     "far corners: the card vertex's distance from its stalk over the largest on the card"),
+    ("G", "branch phase", "a stable random value per branch (a hash of the branch index), "
+     "the same on its bark and its leaves, so neighbouring branches move out of step"),
+    ("B", "branch bend", "0 at a branch's base to 1 at its tip: t ** s, t the distance "
+     "along the branch over its length, s the branch's base radius over the trunk's, so "
+     "thin high-order branches bend along more of their length; 0 on the trunk (the main "
+     "bend moves it); a leaf takes the value of the branch point it grows from"),
+    ("A", "ambient occlusion", "1 outside the crown, darker toward its centre (0.35 there): "
+     "0.35 + 0.65 x the vertex's distance from the centre of the leaves' bounding box, in "
+     "units of its half extents, capped at 1"),
+)
+UV_CHANNELS = (
+    ("U", "main bend", "0 at the ground, growing with height: the vertex's height over the "
+     "tree's height (clamped to [0, 1]); a shader bends the whole tree by this, squared"),
+    ("V", "movement", "the seed's movement factor of the vertex's node, iteration / "
+     "max_iteration_count: the skeletal sway's amplitude and lag (delay = -movement x "
+     "period) at that point, so a shader can follow the baked Wind clip's phase"),
+)
+
+AO_MIN = 0.35
+# Knuth's multiplicative hash constant: consecutive branch indices land far apart in [0, 1).
+_HASH = np.uint64(2654435761)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What the channels are measured against, fixed by the full-detail mesh so every level
+    of detail carries the same values: tree height and the crown's box."""
+
+    height: float
+    crown_centre: np.ndarray     # (3,)
+    crown_half: np.ndarray       # (3,) half extents, > 0
+
+
+def frame_of(mesh: MeshArrays, nodes: Nodes) -> Frame:
+    pos = mesh.positions.astype(np.float64)
+    height = float(max(pos[:, 2].max(), 1e-6)) if len(pos) else 1.0
+    leaf = nodes.type[mesh.vertex_node] == FROND
+    crown = pos[leaf] if leaf.any() else pos
+    if len(crown) == 0:
+        crown = np.zeros((1, 3))
+    lo, hi = crown.min(axis=0), crown.max(axis=0)
+    half = np.maximum((hi - lo) / 2.0, 1e-3 * max(height, 1e-3))
+    return Frame(height=height, crown_centre=(lo + hi) / 2.0, crown_half=half)
+
+
+def branch_phase(branch: np.ndarray) -> np.ndarray:
+    """[0, 1) per branch index: the top 24 bits of a 32-bit multiplicative hash."""
+    h = ((branch.astype(np.uint64) + np.uint64(1)) * _HASH) & np.uint64(0xFFFFFFFF)
+    return (h >> np.uint64(8)).astype(np.float64) / float(1 << 24)
+
+
+def node_arc(nodes: Nodes) -> tuple[np.ndarray, np.ndarray]:
+    """Per branch node, its distance along its branch from the branch's BEGIN node, and the
+    branch's whole length (per node). Fronds get their parent's values."""
+    n = len(nodes)
+    order = chain_order(nodes)          # by branch, then along it (UIDs grow along a branch)
+    seg = np.zeros(n)
+    inner = order[nodes.type[order] != BEGIN]
+    seg[inner] = np.linalg.norm(nodes.position[inner] - nodes.position[nodes.parent[inner]],
+                                axis=1)
+    run = np.cumsum(seg[order])
+    first = nodes.type[order] == BEGIN
+    base = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
+    arc_sorted = run - run[base]
+    arc = np.zeros(n)
+    arc[order] = arc_sorted
+    length_per_branch = np.zeros(int(nodes.branch.max()) + 1 if n else 0)
+    np.maximum.at(length_per_branch, nodes.branch[order], arc_sorted)
+    length = length_per_branch[nodes.branch]
+    frond = np.flatnonzero(nodes.type == FROND)
+    arc[frond] = arc[nodes.parent[frond]]
+    return arc, length
+
+
+def node_branch_bend(nodes: Nodes) -> np.ndarray:
+    """The B channel per node (see COLOR_CHANNELS)."""
+    arc, length = node_arc(nodes)
+    t = np.clip(np.where(length > 0, arc / np.where(length > 0, length, 1.0), 0.0), 0.0, 1.0)
+    begin = np.flatnonzero(nodes.type == BEGIN)
+    base_radius = np.zeros(int(nodes.branch.max()) + 1)
+    base_radius[nodes.branch[begin]] = nodes.dimensions[begin, :2].mean(axis=1)
+    root_radius = max(float(nodes.dimensions[0, :2].mean()), 1e-9)
+    stiffness = np.clip(base_radius[nodes.branch] / root_radius, 1e-3, 1.0)
+    bend = t ** stiffness
+    return np.where(nodes.order > 0, bend, 0.0)
+
+
+def edge_flutter(mesh: MeshArrays, nodes: Nodes) -> np.ndarray:
+    """The R channel: per leaf vertex its distance from the stalk (the frond node, where
+    every card of the frond starts) over the largest on that frond; 0 on bark."""
+    node = mesh.vertex_node
+    leaf = nodes.type[node] == FROND
+    out = np.zeros(mesh.vertex_count)
+    if not leaf.any():
+        return out
+    d = np.linalg.norm(mesh.positions[leaf].astype(np.float64) - nodes.position[node[leaf]],
+                       axis=1)
+    far = np.zeros(len(nodes))
+    np.maximum.at(far, node[leaf], d)
+    out[leaf] = np.where(far[node[leaf]] > 0, d / np.where(far[node[leaf]] > 0,
+                                                            far[node[leaf]], 1.0), 0.0)
+    return out
+
+
+def ambient_occlusion(positions: np.ndarray, frame: Frame) -> np.ndarray:
+    d = np.linalg.norm((positions - frame.crown_centre) / frame.crown_half, axis=1)
+    return AO_MIN + (1.0 - AO_MIN) * np.clip(d, 0.0, 1.0)
+
+
+def vertex_wind(mesh: MeshArrays, nodes: Nodes, max_iteration_count: int,
+                frame: Frame | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 4) float32 colours (R flutter, G phase, B branch bend, A occlusion) and (V, 2)
+    float32 second UVs (U main bend, V movement) for ``mesh``."""
+    frame = frame or frame_of(mesh, nodes)
+    node = mesh.vertex_node
+    pos = mesh.positions.astype(np.float64)
+    color = np.empty((mesh.vertex_count, 4), np.float32)
+    color[:, 0] = edge_flutter(mesh, nodes)
+    color[:, 1] = branch_phase(nodes.branch[node])
+    color[:, 2] = node_branch_bend(nodes)[node]
+    color[:, 3] = ambient_occlusion(pos, frame)
+    uv = np.empty((mesh.vertex_count, 2), np.float32)
+    uv[:, 0] = np.clip(pos[:, 2] / frame.height, 0.0, 1.0)
+    uv[:, 1] = np.clip(nodes.iteration[node] / max_iteration_count, 0.0, 1.0)
+    return color, uv
+
+
+def with_vertex_wind(meshes: list, nodes: Nodes, max_iteration_count: int) -> None:
+    """Fill ``wind_color`` and ``wind_uv`` of each mesh (levels of detail measured against
+    the first, the full-detail mesh)."""
+    if not meshes:
+        return
+    frame = frame_of(meshes[0], nodes)
+    for mesh in meshes:
+        mesh.wind_color, mesh.wind_uv = vertex_wind(mesh, nodes, max_iteration_count, frame)
