@@ -80,3 +80,17 @@ def test_fbx_reimports_with_the_colour_attribute_and_second_uv(engine_files):
     # 8-bit colours in the file, stored linear: the ranges come back within a step
     assert np.allclose(facts["min"], model.mesh.wind_color.min(0), atol=1 / 255 + 1e-6)
     assert np.allclose(facts["max"], model.mesh.wind_color.max(0), atol=1 / 255 + 1e-6)
+
+
+def test_smooth_joints_reach_the_glb_as_blended_weights(tmp_path):
+    proc = treegen("generate", "--seed", 4, "--set", "smooth_joints=0.5", "--out", tmp_path,
+                   *SMALL)
+    assert proc.returncode == 0, proc.stderr
+    path = tmp_path / "default_4.glb"
+    (report,) = validate(path)
+    assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
+    for attrs in _primitive_arrays(Glb(path)):
+        w = attrs["WEIGHTS_0"].astype(np.float64)
+        assert np.allclose(w.sum(axis=1), 1.0, atol=2e-3)
+        assert np.all(np.diff(w, axis=1) <= 1e-6)          # largest first
+        assert ((w > 0).sum(axis=1) == 2).mean() > 0.2     # many vertices blend two bones

@@ -44,6 +44,8 @@ def _part(a: MeshArrays, vs: slice, fs: slice, v0: int) -> dict:
         "vertex_bone": a.vertex_bone[vs],
         "wind_color": None if a.wind_color is None else a.wind_color[vs],
         "wind_uv": None if a.wind_uv is None else a.wind_uv[vs],
+        "skin_bones": None if a.skin_bones is None else a.skin_bones[vs],
+        "skin_weights": None if a.skin_weights is None else a.skin_weights[vs],
     }
 
 
@@ -55,7 +57,10 @@ def fill_mesh_object(ob, part: dict, bone_names: list):
     me.vertices.add(len(positions))
     # The position attribute takes the array as is; vertices.foreach_set("co") is 40x slower.
     me.attributes["position"].data.foreach_set("vector", positions.ravel())
-    _write_weights(ob, part["vertex_bone"], bone_names)
+    if part.get("skin_weights") is not None:
+        _write_blended_weights(ob, part["skin_bones"], part["skin_weights"], bone_names)
+    else:
+        _write_weights(ob, part["vertex_bone"], bone_names)
     _write_faces(me, part)
 
 
@@ -69,6 +74,31 @@ def _write_weights(ob, vertex_bone: np.ndarray, bone_names: list):
         layer = bm.verts.layers.deform.verify()
         for vert, group in zip(bm.verts, group_of_vertex.reshape(-1).tolist()):
             vert[layer][group] = 1.0
+        bm.to_mesh(ob.data)
+    finally:
+        bm.free()
+
+
+def _write_blended_weights(ob, bones: np.ndarray, weights: np.ndarray, bone_names: list):
+    """Smooth joints (core/skin.py): up to four (bone, weight) pairs per vertex, the zero
+    weights left out. Same bmesh route as the rigid weights; only the blended vertices pay
+    for a second pass."""
+    used = np.unique(bones[weights > 0])
+    for bone in used.tolist():
+        ob.vertex_groups.new(name=bone_names[bone])
+    group = np.searchsorted(used, bones)
+    bm = bmesh.new()
+    try:
+        bm.from_mesh(ob.data)
+        layer = bm.verts.layers.deform.verify()
+        bm.verts.ensure_lookup_table()
+        for vert, g, w in zip(bm.verts, group[:, 0].tolist(), weights[:, 0].tolist()):
+            vert[layer][g] = w
+        for slot in range(1, bones.shape[1]):
+            rows = np.flatnonzero(weights[:, slot] > 0)
+            for i, g, w in zip(rows.tolist(), group[rows, slot].tolist(),
+                               weights[rows, slot].tolist()):
+                bm.verts[i][layer][g] = w
         bm.to_mesh(ob.data)
     finally:
         bm.free()

@@ -11,6 +11,7 @@ from .mesh import build_mesh
 from .model import FROND, TreeModel
 from .params import TreeGrowthProperties
 from .skeleton import build_skeleton
+from .skin import with_smooth_joints
 from .vertex_wind import with_vertex_wind
 from .wind import build_wind
 
@@ -30,6 +31,8 @@ def build_tree(params: TreeGrowthProperties) -> TreeModel:
     lods = build_lods(nodes, governing, used, len(branches.begin), mesh) if used.lod else []
     if used.shader_wind:
         with_vertex_wind([mesh] + lods, nodes, used.max_iteration_count)
+    if used.smooth_joints > 0:
+        with_smooth_joints([mesh] + lods, nodes, bones, governing, used.smooth_joints)
     wind = build_wind(bones, used) if used.wind_enabled else None
     stats = {
         "nodes": len(nodes),

@@ -224,6 +224,11 @@ class TreeGrowthProperties:
         "shader: a colour attribute TreeWind (edge flutter, branch phase, branch bend, "
         "ambient occlusion) and a second UV map WindUV (main bend, movement); see "
         "docs/export.md", section="Mesh & Bones")
+    smooth_joints: float = _p(
+        0.0, "Blend length at each joint, as a fraction of the shorter bone: vertices that "
+        "near a joint are weighted between the two bones, so a swaying branch bends instead "
+        "of hinging (0: rigid, each vertex on one bone, as the chapter)",
+        section="Mesh & Bones", lo=0.0, hi=0.5)
 
     # --- Leaves ------------------------------------------------------------------------
     include_fronds: bool = _p(
