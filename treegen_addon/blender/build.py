@@ -142,8 +142,40 @@ def _write_tree(context, arm_ob, model, mats, *, reuse, ledger) -> set:
         for mat in mats:
             ob.data.materials.append(mat)
         mesh.ensure_armature_modifier(ob, arm_ob)
+    if model.params.impostor:
+        _write_impostor(arm_ob, model, reuse, reused, collections, ledger)
     _write_wind(context, arm_ob, model, ledger)
     return reused
+
+
+def _write_impostor(arm_ob, model, reuse, reused, collections, ledger):
+    """The impostor cards, the last level of detail: rendered from the full-detail mesh
+    (Tree_LOD0) in its rest pose, bound to the root bone (blender/impostor.py)."""
+    from . import impostor
+    p = model.params
+    level = len(model.lods) + 1
+    key = ("lod", level)
+    full = next(ob for ob in arm_ob.children if ob.name.startswith("Tree_LOD0")
+                and PART_KEY in ob)
+    card, atlas, seconds = impostor.build_impostor(arm_ob, full, model, p.impostor_views,
+                                                   p.impostor_resolution)
+    mat, created = impostor.impostor_material(atlas)
+    ledger.extend(created)
+    ob = (reuse or {}).get(key)
+    name = f"Tree_LOD{level}"
+    if ob is not None:
+        ob.data = ledger.add(bpy.data.meshes.new(ob.data.name if ob.data else name))
+        reused.add(key)
+    else:
+        ob = ledger.add(mesh.new_mesh_object(name, collections))
+        ledger.add(ob.data)
+        ob.parent = arm_ob
+        ob[PART_KEY], ob[PART_INDEX_KEY] = key
+    mesh.fill_mesh_object(ob, mesh.mesh_whole(card), model.bones.names)
+    ob.data.materials.append(mat)
+    mesh.ensure_armature_modifier(ob, arm_ob)
+    model.stats["impostor_triangles"] = card.triangle_count
+    model.stats["impostor_render_seconds"] = seconds
 
 
 def _parts(model):
@@ -152,7 +184,7 @@ def _parts(model):
     if model.params.one_object_per_branch:
         for b, uid in enumerate(model.branches.begin.tolist()):
             yield f"Mesh_{uid}", ("branch", uid), mesh.mesh_subset(model.mesh, b)
-    elif model.lods:
+    elif model.lods or model.params.impostor:   # the impostor comes last (_write_impostor)
         for level, arrays in enumerate([model.mesh] + model.lods):
             yield f"Tree_LOD{level}", ("lod", level), mesh.mesh_whole(arrays)
     else:

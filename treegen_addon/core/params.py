@@ -229,6 +229,17 @@ class TreeGrowthProperties:
         "near a joint are weighted between the two bones, so a swaying branch bends instead "
         "of hinging (0: rigid, each vertex on one bone, as the chapter)",
         section="Mesh & Bones", lo=0.0, hi=0.5)
+    impostor: bool = _p(
+        False, "Add an impostor as the last level of detail: crossed cards showing the tree "
+        "rendered from impostor_views directions into one atlas (Tree_LOD<n>, on the root "
+        "bone, alpha-clipped material Impostor); rendering takes a few seconds",
+        section="Mesh & Bones")
+    impostor_views: int = _p(
+        4, "Directions the impostor is rendered from, spread over half a turn; one card "
+        "(two triangles) each", section="Mesh & Bones", lo=2, hi=16)
+    impostor_resolution: int = _p(
+        256, "Side of each view's square in the impostor atlas", section="Mesh & Bones",
+        unit="px", lo=32, hi=2048)
 
     # --- Leaves ------------------------------------------------------------------------
     include_fronds: bool = _p(
@@ -501,6 +512,9 @@ def _relation_problems(p: TreeGrowthProperties) -> list[str]:
             problems.append(f"max_bones ({p.max_bones}) must be 0 (no limit) or at least "
                             f"initial_branch_count ({p.initial_branch_count}): every trunk "
                             "keeps its root bone")
+        if p.impostor and p.one_object_per_branch:
+            problems.append("impostor: the impostor level of detail needs the single mesh; "
+                            "switch one_object_per_branch off or impostor off")
         if p.lod > 0 and p.one_object_per_branch:
             problems.append("lod: levels of detail need the single mesh; switch "
                             "one_object_per_branch off or set lod to 0")
