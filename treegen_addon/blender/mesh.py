@@ -14,6 +14,7 @@ import numpy as np
 import bpy
 
 from ..core.model import MeshArrays
+from ..core.vertex_wind import COLOR_NAME as WIND_COLOR_NAME, UV_NAME as WIND_UV_NAME
 
 UV_NAME = "UVMap"
 
@@ -41,6 +42,10 @@ def _part(a: MeshArrays, vs: slice, fs: slice, v0: int) -> dict:
         "material_index": a.material_index[fs],
         "smooth": a.smooth[fs],
         "vertex_bone": a.vertex_bone[vs],
+        "wind_color": None if a.wind_color is None else a.wind_color[vs],
+        "wind_uv": None if a.wind_uv is None else a.wind_uv[vs],
+        "skin_bones": None if a.skin_bones is None else a.skin_bones[vs],
+        "skin_weights": None if a.skin_weights is None else a.skin_weights[vs],
     }
 
 
@@ -52,7 +57,10 @@ def fill_mesh_object(ob, part: dict, bone_names: list):
     me.vertices.add(len(positions))
     # The position attribute takes the array as is; vertices.foreach_set("co") is 40x slower.
     me.attributes["position"].data.foreach_set("vector", positions.ravel())
-    _write_weights(ob, part["vertex_bone"], bone_names)
+    if part.get("skin_weights") is not None:
+        _write_blended_weights(ob, part["skin_bones"], part["skin_weights"], bone_names)
+    else:
+        _write_weights(ob, part["vertex_bone"], bone_names)
     _write_faces(me, part)
 
 
@@ -66,6 +74,31 @@ def _write_weights(ob, vertex_bone: np.ndarray, bone_names: list):
         layer = bm.verts.layers.deform.verify()
         for vert, group in zip(bm.verts, group_of_vertex.reshape(-1).tolist()):
             vert[layer][group] = 1.0
+        bm.to_mesh(ob.data)
+    finally:
+        bm.free()
+
+
+def _write_blended_weights(ob, bones: np.ndarray, weights: np.ndarray, bone_names: list):
+    """Smooth joints (core/skin.py): up to four (bone, weight) pairs per vertex, the zero
+    weights left out. Same bmesh route as the rigid weights; only the blended vertices pay
+    for a second pass."""
+    used = np.unique(bones[weights > 0])
+    for bone in used.tolist():
+        ob.vertex_groups.new(name=bone_names[bone])
+    group = np.searchsorted(used, bones)
+    bm = bmesh.new()
+    try:
+        bm.from_mesh(ob.data)
+        layer = bm.verts.layers.deform.verify()
+        bm.verts.ensure_lookup_table()
+        for vert, g, w in zip(bm.verts, group[:, 0].tolist(), weights[:, 0].tolist()):
+            vert[layer][g] = w
+        for slot in range(1, bones.shape[1]):
+            rows = np.flatnonzero(weights[:, slot] > 0)
+            for i, g, w in zip(rows.tolist(), group[rows, slot].tolist(),
+                               weights[rows, slot].tolist()):
+                bm.verts[i][layer][g] = w
         bm.to_mesh(ob.data)
     finally:
         bm.free()
@@ -91,7 +124,25 @@ def _write_faces(me, part: dict):
     uv.data.foreach_set("vector", np.ascontiguousarray(part["corner_uv"], np.float32).ravel())
     _face_attribute(me, "material_index", "INT", part["material_index"].astype(np.int32))
     _face_attribute(me, "sharp_face", "BOOLEAN", ~part["smooth"])
+    _write_wind_data(me, part, triangles)
     me.update()
+
+
+def _write_wind_data(me, part: dict, triangles: np.ndarray):
+    """The shader-wind channels (core/vertex_wind.py): a point colour attribute, made the
+    active and render colour so the exporters write it (glTF COLOR_0, FBX vertex colours),
+    and a second UV map after the bark's (glTF TEXCOORD_1); the bark UVs stay active."""
+    if part.get("wind_color") is None:
+        return
+    colors = me.color_attributes.new(WIND_COLOR_NAME, 'FLOAT_COLOR', 'POINT')
+    colors.data.foreach_set("color", np.ascontiguousarray(part["wind_color"], np.float32).ravel())
+    me.color_attributes.active_color = colors
+    me.color_attributes.render_color_index = me.color_attributes.active_color_index
+    uv = me.attributes.new(WIND_UV_NAME, 'FLOAT2', 'CORNER')
+    corner = np.ascontiguousarray(part["wind_uv"][triangles.ravel()], np.float32)
+    uv.data.foreach_set("vector", corner.ravel())
+    me.uv_layers.active = me.uv_layers[UV_NAME]
+    me.uv_layers[UV_NAME].active_render = True
 
 
 def _face_attribute(me, name, kind, values):
