@@ -54,8 +54,8 @@ IMAGE_SUFFIX = "_image"       # parameters holding an image path ("" = generated
 # Parameters with an option of their own; the help text, type and range come from the
 # field. Everything else is reachable with --set FIELD=VALUE.
 FIELD_OPTIONS = {"seed": "--seed", "lod": "--lod", "max_bones": "--max-bones"}
-# Bool parameters that default to on and have an --no-... switch.
-NEGATED_OPTIONS = {"wind_enabled": "--no-wind", "shader_wind": "--no-shader-wind"}
+# Bool parameters with a switch of their own, which sets the opposite of the default.
+SWITCH_OPTIONS = {"wind_enabled": "--no-wind", "shader_wind": "--shader-wind"}
 
 KIND_METAVAR = {"bool": "true|false", "int": "INT", "float": "NUMBER", "vector": "X,Y,Z",
                 "str": "TEXT"}
@@ -153,10 +153,11 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--count", metavar="N", type=int,
                      help="grow N trees with the seeds BASE..BASE+N-1 (BASE: --seed, else "
                           "the parameters' seed)")
-    for name, flag in NEGATED_OPTIONS.items():
+    for name, flag in SWITCH_OPTIONS.items():
         f = fields[name]
-        gen.add_argument(flag, action="store_true", dest=f"negate_{name}",
-                         help=f"set {name} to false ({f.metadata['doc']})")
+        gen.add_argument(flag, action="store_true", dest=f"switch_{name}",
+                         help=f"set {name} to {'false' if f.default else 'true'} "
+                              f"({f.metadata['doc']})")
     gen.add_argument("--format", metavar="FMT", action="append", default=[], dest="formats",
                      help=f"output format, repeatable or a comma list: {', '.join(FORMATS)} "
                           f"(default: {','.join(DEFAULT_FORMATS)})")
@@ -352,9 +353,10 @@ def apply_overrides(base: TreeGrowthProperties, args) -> TreeGrowthProperties:
         value = getattr(args, f"field_{name}")
         if value is not None and name != "seed":
             data[name] = value
-    for name in NEGATED_OPTIONS:
-        if getattr(args, f"negate_{name}"):
-            data[name] = False
+    fields = _fields()
+    for name in SWITCH_OPTIONS:
+        if getattr(args, f"switch_{name}"):
+            data[name] = not fields[name].default
     try:
         return TreeGrowthProperties.from_dict(data)
     except ParameterError as err:
@@ -860,7 +862,7 @@ def parameter_table() -> list[dict]:
             "choices": list(f.metadata["choices"] or ()),
             "unit": f.metadata.get("unit") or "", "section": f.metadata.get("section"),
             "description": f.metadata.get("doc"), "seed_name": f.metadata.get("seed_name"),
-            "option": FIELD_OPTIONS.get(f.name) or NEGATED_OPTIONS.get(f.name)
+            "option": FIELD_OPTIONS.get(f.name) or SWITCH_OPTIONS.get(f.name)
             or f"--set {f.name}={_metavar(f)}",
         })
     return rows

@@ -66,12 +66,10 @@ def ring_kinks(context, params: TreeGrowthProperties, frames: int = FRAMES) -> d
 
 
 @pytest.fixture(scope="module")
-def measured():
+def measured(registered):
     out = {}
     for label, blend in (("rigid", 0.0), ("smooth", 0.5)):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-        from treegen_addon.export import ensure_properties
-        ensure_properties()
         p = TreeGrowthProperties(seed=SEED, smooth_joints=blend)
         out[label] = ring_kinks(bpy.context, p)
     return out
@@ -87,9 +85,7 @@ def test_smooth_joints_bend_instead_of_hinging(measured):
     assert smooth["largest"] < rigid["largest"]
 
 
-def test_blended_weights_reach_the_vertex_groups(clean_scene):
-    from treegen_addon.export import ensure_properties
-    ensure_properties()
+def test_blended_weights_reach_the_vertex_groups(scene):
     p = TreeGrowthProperties(seed=SEED, smooth_joints=0.4)
     arm_ob, model = build.create_tree(bpy.context, p, location=(0, 0, 0))
     ob = build.tree_parts(arm_ob)[0]

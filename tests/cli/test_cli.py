@@ -687,7 +687,7 @@ def test_every_parameter_is_reachable_from_the_command_line(capsys):
     names = {f.name for f in field_infos()}
     for name in names:
         assert f"  {name}=" in help_text              # the --set list, from the dataclass
-    for name, flag in {**cli.FIELD_OPTIONS, **cli.NEGATED_OPTIONS}.items():
+    for name, flag in {**cli.FIELD_OPTIONS, **cli.SWITCH_OPTIONS}.items():
         assert flag in help_text and name in names
 
 

@@ -14,7 +14,8 @@ from treegen_addon.core import TreeGrowthProperties, build_tree
 @pytest.fixture(scope="module")
 def engine_files(tmp_path_factory):
     out = tmp_path_factory.mktemp("engine")
-    proc = treegen("generate", "--seed", 4, "--format", "glb,fbx", "--out", out, *SMALL)
+    proc = treegen("generate", "--seed", 4, "--shader-wind", "--format", "glb,fbx", "--out",
+                   out, *SMALL)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -30,7 +31,7 @@ def test_glb_carries_the_wind_colour_and_second_uv_and_validates(engine_files):
     path = engine_files / "default_4.glb"
     (report,) = validate(path)
     assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
-    model = build_tree(TreeGrowthProperties(seed=4, wind_period=2.0))
+    model = build_tree(TreeGrowthProperties(seed=4, wind_period=2.0, shader_wind=True))
     want_color, want_uv = model.mesh.wind_color, model.mesh.wind_uv
     for attrs in _primitive_arrays(Glb(path)):
         assert {"COLOR_0", "TEXCOORD_1"} <= set(attrs)
@@ -46,8 +47,9 @@ def test_glb_carries_the_wind_colour_and_second_uv_and_validates(engine_files):
         assert d.max() < 1e-4
 
 
-def test_no_shader_wind_leaves_the_attributes_out(tmp_path):
-    proc = treegen("generate", "--seed", 4, "--no-shader-wind", "--out", tmp_path, *SMALL)
+def test_without_shader_wind_the_attributes_are_left_out(tmp_path):
+    """Off by default: glTF viewers multiply COLOR_0 into the base colour."""
+    proc = treegen("generate", "--seed", 4, "--out", tmp_path, *SMALL)
     assert proc.returncode == 0, proc.stderr
     for attrs in _primitive_arrays(Glb(tmp_path / "default_4.glb")):
         assert "COLOR_0" not in attrs and "TEXCOORD_1" not in attrs
@@ -76,7 +78,7 @@ def test_fbx_reimports_with_the_colour_attribute_and_second_uv(engine_files):
     facts = blender_child(FBX_COLOURS, engine_files / "default_4.fbx")
     assert facts["colours"] == ["TreeWind"]
     assert facts["uvs"] == ["UVMap", "WindUV"]
-    model = build_tree(TreeGrowthProperties(seed=4, wind_period=2.0))
+    model = build_tree(TreeGrowthProperties(seed=4, wind_period=2.0, shader_wind=True))
     # 8-bit colours in the file, stored linear: the ranges come back within a step
     assert np.allclose(facts["min"], model.mesh.wind_color.min(0), atol=1 / 255 + 1e-6)
     assert np.allclose(facts["max"], model.mesh.wind_color.max(0), atol=1 / 255 + 1e-6)

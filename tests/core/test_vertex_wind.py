@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.core.conftest import grow
+from tests.core.conftest import grow as _grow
 from treegen_addon.core import BEGIN, END, FROND, TreeGrowthProperties, build_tree
 from treegen_addon.core import vertex_wind
 
@@ -19,6 +19,11 @@ CASES = {"default": {}, "bushy": dict(max_iteration_count=14, min_split_iteratio
                                        two_split_chance=40.0, frond_create_chance=60.0,
                                        min_frond_create_iteration=3, min_split_size=0.02),
          "cards": dict(leaf_cards=3, leaf_orientation="hanging", lod=2)}
+
+
+def grow(seed, **changes):
+    """A tree with the shader-wind data on (it is off by default)."""
+    return _grow(seed, **{"shader_wind": True, **changes})
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))

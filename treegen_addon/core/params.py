@@ -226,7 +226,7 @@ class TreeGrowthProperties:
     # Engine data (beyond the chapter): per-vertex data for game engines; the tree's
     # geometry, bones and wind stay as they are.
     shader_wind: bool = _p(
-        True, "Write shader-wind vertex data for engines that sway foliage in the vertex "
+        False, "Write shader-wind vertex data for engines that sway foliage in the vertex "
         "shader: a colour attribute TreeWind (edge flutter, branch phase, branch bend, "
         "ambient occlusion) and a second UV map WindUV (main bend, movement); see "
         "docs/export.md", section="Mesh & Bones")
