@@ -60,6 +60,7 @@ SENSOR_MM = 24.0                    # sensor height (sensor_fit VERTICAL)
 ELEVATION = 15.0
 HIGH_ELEVATION = 45.0               # the second view of each preset, from above
 SHEET_COLUMNS = 6
+GAP_SHADE = 0.25                    # the grey between the tiles of a composite picture
 MARGIN = 0.06                       # fraction of the half frame kept free on each side
 BONE_COLOURS = ((1.0, 0.45, 0.05), (0.1, 0.75, 1.0), (1.0, 0.9, 0.1), (1.0, 0.2, 0.55))
 
@@ -193,6 +194,17 @@ def write_png(path: Path, rgb: np.ndarray):
 
 # --- the pictures -----------------------------------------------------------------------
 
+def joined(tiles: list, axis: int, gap: int = 4) -> np.ndarray:
+    """RGB tiles side by side (axis 1) or stacked (axis 0), a grey band of ``gap`` pixels
+    between neighbours."""
+    out = [tiles[0]]
+    for tile in tiles[1:]:
+        shape = list(tile.shape)
+        shape[axis] = gap
+        out += [np.full(shape, GAP_SHADE, np.float32), tile]
+    return np.concatenate(out, axis=axis)
+
+
 def render_preset(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
     """The preset from the side and from above (HIGH_ELEVATION), side by side: a crown's
     outline reads from the side, its fill and branch placement from above."""
@@ -203,9 +215,8 @@ def render_preset(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
     for i, elevation in enumerate((ELEVATION, HIGH_ELEVATION)):
         place_camera(scene, points, SIZE, azimuth_deg=-30.0, elevation_deg=elevation)
         views.append(render_to_array(scene, tmp / f"{preset_id}_{i}.png")[..., :3])
-    gap = np.full((SIZE[1], 4, 3), 0.25, np.float32)
     target = out / f"preset_{preset_id}.png"
-    write_png(target, np.concatenate([views[0], gap, views[1]], axis=1))
+    write_png(target, joined(views, axis=1))
     s = model.stats
     return (f"{target.name}: {s['bones']} bones, {s['vertices']} vertices, "
             f"{s['triangles']} triangles, {s['fronds']} fronds")
@@ -221,20 +232,12 @@ def render_species_sheet(_preset_id: str, out: Path, tmp: Path, samples: int) ->
         side = side[:h, :w]
         tiles.append((side[0::2, 0::2] + side[1::2, 0::2] + side[0::2, 1::2]
                       + side[1::2, 1::2]) / 4.0)
-    blank = np.full_like(tiles[0], 0.25)
+    blank = np.full_like(tiles[0], GAP_SHADE)
     while len(tiles) % SHEET_COLUMNS:
         tiles.append(blank)
-    gap_v = np.full((tiles[0].shape[0], 2, 3), 0.25, np.float32)
-    rows = []
-    for i in range(0, len(tiles), SHEET_COLUMNS):
-        row = tiles[i]
-        for tile in tiles[i + 1:i + SHEET_COLUMNS]:
-            row = np.concatenate([row, gap_v, tile], axis=1)
-        rows.append(row)
-    gap_h = np.full((2, rows[0].shape[1], 3), 0.25, np.float32)
-    sheet = rows[0]
-    for row in rows[1:]:
-        sheet = np.concatenate([sheet, gap_h, row], axis=0)
+    rows = [joined(tiles[i:i + SHEET_COLUMNS], axis=1, gap=2)
+            for i in range(0, len(tiles), SHEET_COLUMNS)]
+    sheet = joined(rows, axis=0, gap=2)
     target = out / "species.png"
     write_png(target, sheet)
     return f"{target.name}: {len(gallery.ORDER)} species in rows of {SHEET_COLUMNS}"
@@ -261,12 +264,8 @@ def render_wind_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str
         tile = render_to_array(scene, tmp / f"wind_{i}.png")[..., :3]
         draw_plumb_line(scene, cam, tile, top)
         tiles.append(tile)
-    gap = np.full((STRIP_FRAME_SIZE[1], 4, 3), 0.25, np.float32)
-    strip = tiles[0]
-    for tile in tiles[1:]:
-        strip = np.concatenate([strip, gap, tile], axis=1)
     target = out / "wind_strip.png"
-    write_png(target, strip)
+    write_png(target, joined(tiles, axis=1))
     return f"{target.name}: frames {frames} of a {loop:.0f}-frame loop ({period:g} s at {fps:g} fps)"
 
 

@@ -138,15 +138,7 @@ def _write_tree(context, arm_ob, model, mats, *, reuse, ledger) -> set:
     names = model.bones.names
     reused = set()
     for name, key, part in _parts(model):
-        ob = (reuse or {}).get(key)
-        if ob is not None:
-            ob.data = ledger.add(bpy.data.meshes.new(ob.data.name if ob.data else name))
-            reused.add(key)
-        else:
-            ob = ledger.add(mesh.new_mesh_object(name, collections))
-            ledger.add(ob.data)
-            ob.parent = arm_ob
-            ob[PART_KEY], ob[PART_INDEX_KEY] = key
+        ob = _part_object(arm_ob, name, key, reuse, reused, collections, ledger)
         mesh.fill_mesh_object(ob, part, names)
         for mat in mats:
             ob.data.materials.append(mat)
@@ -155,6 +147,21 @@ def _write_tree(context, arm_ob, model, mats, *, reuse, ledger) -> set:
         _write_impostor(arm_ob, model, reuse, reused, collections, ledger)
     _write_wind(context, arm_ob, model, ledger)
     return reused
+
+
+def _part_object(arm_ob, name, key, reuse, reused, collections, ledger):
+    """The mesh object for part ``key``: the one in ``reuse`` with new (empty) mesh data
+    (``key`` is added to ``reused``), else a new object parented to the armature."""
+    ob = (reuse or {}).get(key)
+    if ob is not None:
+        ob.data = ledger.add(bpy.data.meshes.new(ob.data.name if ob.data else name))
+        reused.add(key)
+        return ob
+    ob = ledger.add(mesh.new_mesh_object(name, collections))
+    ledger.add(ob.data)
+    ob.parent = arm_ob
+    ob[PART_KEY], ob[PART_INDEX_KEY] = key
+    return ob
 
 
 def _write_impostor(arm_ob, model, reuse, reused, collections, ledger):
@@ -170,16 +177,7 @@ def _write_impostor(arm_ob, model, reuse, reused, collections, ledger):
                                                    p.impostor_resolution)
     mat, created = impostor.impostor_material(atlas)
     ledger.extend(created)
-    ob = (reuse or {}).get(key)
-    name = f"Tree_LOD{level}"
-    if ob is not None:
-        ob.data = ledger.add(bpy.data.meshes.new(ob.data.name if ob.data else name))
-        reused.add(key)
-    else:
-        ob = ledger.add(mesh.new_mesh_object(name, collections))
-        ledger.add(ob.data)
-        ob.parent = arm_ob
-        ob[PART_KEY], ob[PART_INDEX_KEY] = key
+    ob = _part_object(arm_ob, f"Tree_LOD{level}", key, reuse, reused, collections, ledger)
     mesh.fill_mesh_object(ob, mesh.mesh_whole(card), model.bones.names)
     ob.data.materials.append(mat)
     mesh.ensure_armature_modifier(ob, arm_ob)
