@@ -42,7 +42,7 @@ from pathlib import Path
 
 import bpy
 
-from . import records
+from . import gltf_json, records
 from .core.params import TreeGrowthProperties
 
 FORMATS = ("glb", "gltf", "fbx", "blend")
@@ -75,7 +75,8 @@ GLTF_WANTED = {
     # Skin: one skin for the armature, at most 4 influences (ours are rigid: 1 joint,
     # weight 1.0). The armature object node is dropped when the rig has one root bone, so
     # the skinned mesh node is a scene root (else the validator warns
-    # NODE_SKINNED_MESH_NON_ROOT); the exporter keeps it itself for multi-root rigs.
+    # NODE_SKINNED_MESH_NON_ROOT); the exporter keeps it for multi-root rigs, and
+    # write_gltf then moves the meshes to the root (gltf_json.hoist_skinned_meshes).
     "export_skins": True, "export_influence_nb": 4, "export_all_influences": False,
     "export_def_bones": False, "export_leaf_bone": False,
     "export_armature_object_remove": True, "export_hierarchy_flatten_bones": False,
@@ -263,6 +264,9 @@ def write_gltf(path: Path, fmt: str, arm_ob) -> None:
     with _renamed(_wind_action(arm_ob), GLTF_ANIMATION_NAME), _gltf_embedded_allowed():
         result = bpy.ops.export_scene.gltf(filepath=str(path), **gltf_options(fmt))
     _check(result, "glTF exporter")
+    if len([b for b in arm_ob.data.bones if b.parent is None]) > 1:
+        # Several trunks: the exporter keeps the armature node and hangs the meshes on it.
+        gltf_json.edit(path, fmt, gltf_json.hoist_skinned_meshes)
 
 
 @contextlib.contextmanager

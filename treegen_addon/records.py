@@ -31,6 +31,7 @@ from pathlib import Path
 
 from .core.numbers import json_params, json_value, value_text
 from .core.params import TreeGrowthProperties, field_infos
+from . import gltf_json
 from .files import atomic_write
 
 EXTRAS_KEY = "treegen"
@@ -54,25 +55,10 @@ def sidecar_path(path: Path) -> Path:
 
 def embed_in_gltf(path: Path, fmt: str, record: dict) -> None:
     """Add ``record`` as ``asset.extras.treegen`` to a glb or gltf file written by Blender's
-    exporter, re-encoding its JSON the way the exporter does (compact; tab-indented for
-    .gltf). The binary chunk is untouched."""
-    data = path.read_bytes()
-    if fmt == "glb":
-        doc, bin_chunk = _glb_parts(data)
-    else:
-        doc, bin_chunk = json.loads(data), None
-    doc.setdefault("asset", {}).setdefault("extras", {})[EXTRAS_KEY] = record
-    if fmt == "gltf":
-        text = json.dumps(doc, indent="\t", separators=(",", ":"), allow_nan=False) + "\n"
-        path.write_bytes(text.encode("utf-8"))
-        return
-    js = json.dumps(doc, separators=(",", ":"), allow_nan=False).encode("utf-8")
-    js += b" " * (-len(js) % 4)
-    out = [struct.pack("<I4s", len(js), b"JSON"), js]
-    if bin_chunk is not None:
-        out += [struct.pack("<I4s", len(bin_chunk), b"BIN\0"), bin_chunk]
-    body = b"".join(out)
-    path.write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
+    exporter (gltf_json.edit: the binary chunk untouched)."""
+    def add(doc):
+        doc.setdefault("asset", {}).setdefault("extras", {})[EXTRAS_KEY] = record
+    gltf_json.edit(path, fmt, add)
 
 
 def write_sidecar(path: Path, record: dict) -> None:
@@ -142,24 +128,6 @@ def check(path: Path, fmt: str, params: TreeGrowthProperties) -> tuple[str, list
         return NONE, []
     diffs = differences(record, params)
     return (OTHER, diffs) if diffs else (SAME, [])
-
-
-def _glb_parts(data: bytes) -> tuple[dict, bytes | None]:
-    magic, version, length = struct.unpack_from("<4sII", data, 0)
-    if magic != b"glTF" or version != 2 or length != len(data):
-        raise ValueError("not a glTF 2.0 binary")
-    size, kind = struct.unpack_from("<I4s", data, 12)
-    if kind != b"JSON":
-        raise ValueError("the first chunk of a glb must be JSON")
-    doc = json.loads(data[20:20 + size])
-    rest = 20 + size
-    bin_chunk = None
-    if rest < length:
-        bsize, bkind = struct.unpack_from("<I4s", data, rest)
-        if bkind != b"BIN\0" or rest + 8 + bsize != length:
-            raise ValueError("unexpected chunks in the glb")
-        bin_chunk = data[rest + 8:rest + 8 + bsize]
-    return doc, bin_chunk
 
 
 def _read_gltf_json(path: Path, fmt: str) -> dict:
