@@ -1,5 +1,5 @@
 """``python -m treegen_addon ...`` and the ``treegen`` console command of ``pip install .``
-(pyproject.toml): the treegen command (see cli.py) in a Python with bpy."""
+(pyproject.toml): the treegen command (see cli/__init__.py) in a Python with bpy."""
 
 import os
 import sys

@@ -1,0 +1,77 @@
+"""What every part of the command shares: its name, limits and formats, the usage error
+(exit status 2), the parameter fields by name, the user preset folder and TreeGen's version.
+No bpy here."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .. import presets
+from ..core.params import field_infos
+
+PROG = "treegen"
+DEFAULT_NAME = "{preset}_{seed}"
+DEFAULT_FORMATS = ("glb",)
+FORMATS = ("glb", "gltf", "fbx", "blend")     # the same as export.FORMATS (no bpy here)
+DEFAULT_PRESET_LABEL = "default"
+NAME_FIELDS = ("preset", "seed", "index")
+MAX_TREES = 100_000
+MAX_PARAMS_BYTES = presets.MAX_PRESET_BYTES
+IMAGE_SUFFIX = "_image"       # parameters holding an image path ("" = generated texture)
+
+# Parameters with an option of their own; the help text, type and range come from the
+# field. Everything else is reachable with --set FIELD=VALUE.
+FIELD_OPTIONS = {"seed": "--seed", "lod": "--lod", "max_bones": "--max-bones"}
+# Bool parameters that default to on and have an --no-... switch.
+NEGATED_OPTIONS = {"wind_enabled": "--no-wind"}
+
+KIND_METAVAR = {"bool": "true|false", "int": "INT", "float": "NUMBER", "vector": "X,Y,Z",
+                "str": "TEXT"}
+KIND_TEXT = {"bool": "true or false (also yes/no, on/off, 1/0)", "int": "a whole number",
+             "float": "a number", "vector": "three numbers x,y,z", "str": "text",
+             "choice": "one of the parameter's choices"}
+TRUE_WORDS = {"true", "yes", "on", "1"}
+FALSE_WORDS = {"false", "no", "off", "0"}
+
+
+class UsageError(Exception):
+    """Bad input found before anything was written (exit status 2)."""
+
+    def __init__(self, problems):
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("; ".join(self.problems))
+
+
+
+def fields_by_name() -> dict:
+    return {f.name: f for f in field_infos()}
+
+
+
+def user_preset_dir():
+    """The installed extension's user preset folder; None (the presets module's default)
+    when running from a source checkout - without importing bpy, so that usage errors
+    are reported before Blender starts."""
+    if presets.extension_package() is None:
+        return None
+    from .ui.preset_paths import user_preset_dir
+    return user_preset_dir()
+
+
+
+def treegen_version() -> str | None:
+    """The extension's version (blender_manifest.toml beside the package), or the installed
+    distribution's (pip install: pyproject.toml, the same number)."""
+    try:
+        import tomllib
+        manifest = Path(__file__).resolve().parents[2] / "blender_manifest.toml"
+        with open(manifest, "rb") as fh:
+            return tomllib.load(fh).get("version")
+    except (OSError, ValueError, ImportError):
+        pass
+    try:
+        from importlib import metadata
+        return metadata.version("treegen")
+    except (ImportError, ValueError, metadata.PackageNotFoundError):
+        return None
+

@@ -1,0 +1,42 @@
+"""``treegen generate``: plan, run, write the manifest, report, and the exit status."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from .common import PROG
+from .manifest import summary, write_manifest
+from .plan import make_plan
+from .run import conflict_text, require_bpy, run_plan
+
+
+def cmd_generate(args, argv) -> int:
+    plan = make_plan(args)
+    require_bpy()
+    started = time.perf_counter()
+    results, interrupted = run_plan(plan)
+    seconds = time.perf_counter() - started
+    if plan.manifest is not None:
+        write_manifest(plan, results, seconds, interrupted, argv)
+    totals = summary(results, seconds, interrupted)
+    failed = [r for r in results if r["status"] == "failed"]
+    conflicts = [r for r in results if r["status"] == "conflict"]
+    if not plan.quiet or failed or conflicts or interrupted:
+        print(f"{PROG}: {totals['trees']} of {len(plan.trees)} trees in {seconds:.1f} s: "
+              f"{totals['written']} written, {totals['skipped']} skipped, "
+              f"{totals['failed']} failed"
+              + (f", {len(conflicts)} in conflict" if conflicts else "")
+              + ("; interrupted" if interrupted else ""), file=sys.stderr)
+    for r in failed:
+        print(f"{PROG}: failed: {r['name']} (seed {r['seed']}): {r.get('error', '')}",
+              file=sys.stderr)
+        if r.get("log_tail"):
+            print("  " + r["log_tail"].replace("\n", "\n  "), file=sys.stderr)
+    for r in conflicts:
+        print(f"{PROG}: conflict: {r['name']} (seed {r['seed']}): {conflict_text(r)}, or "
+              "choose another --out or --name", file=sys.stderr)
+    if interrupted:
+        return 130
+    return 1 if failed or conflicts else 0
+

@@ -1,0 +1,72 @@
+"""The runners on this machine (see run.py for what a runner does): the trees one after the
+other in this process (``--jobs 1``), or a pool of spawned worker processes that each import
+bpy (``--jobs N``)."""
+
+from __future__ import annotations
+
+import sys
+
+from .common import PROG
+from .plan import Plan
+from .run import failed_result, task
+
+
+def runner(plan: Plan, count: int):
+    """The runner for ``--jobs`` and ``count`` trees to build."""
+    jobs = min(plan.jobs, count)
+    if jobs > 1 and not can_spawn_bpy_workers():
+        print(f"{PROG}: --jobs {plan.jobs}: worker processes need a Python with the bpy "
+              "module; inside Blender the trees are built one at a time", file=sys.stderr)
+        jobs = 1
+    if jobs <= 1:
+        return run_serial
+    return lambda trees, plan, finish, ctrl_c: run_pool(trees, plan, jobs, finish, ctrl_c)
+
+
+def can_spawn_bpy_workers() -> bool:
+    """Worker processes need a Python that imports bpy. With the bpy module that is
+    sys.executable; inside the Blender program (binary_path set) sys.executable is its
+    bundled Python, which has no bpy, and multiprocessing cannot start Blender itself."""
+    import bpy
+    return not bpy.app.binary_path
+
+
+def run_serial(trees, plan: Plan, finish, ctrl_c) -> None:
+    """The trees one after the other in this process."""
+    from .. import export
+    for tree in trees:
+        finish(tree, export.run_task(task(tree, plan)))
+        if ctrl_c.is_set():
+            raise KeyboardInterrupt
+
+
+def run_pool(trees, plan: Plan, jobs: int, finish, ctrl_c) -> None:
+    import concurrent.futures as cf
+    import multiprocessing
+
+    from .. import worker
+    context = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=context,
+                                initializer=worker.init) as pool:
+        futures = {pool.submit(worker.run, task(tree, plan)): tree for tree in trees}
+        try:
+            for future in cf.as_completed(futures):
+                if future.cancelled():
+                    continue
+                tree = futures[future]
+                try:
+                    result = future.result()
+                except Exception as err:  # a worker died (crash, out of memory)
+                    result = failed_result(tree, plan, "worker process failed: "
+                                           f"{type(err).__name__}: {err}")
+                finish(tree, result)
+                if ctrl_c.is_set():
+                    for pending in futures:   # trees not started yet; running ones finish
+                        pending.cancel()
+            if ctrl_c.is_set():
+                raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            for future in futures:
+                future.cancel()
+            raise
+

@@ -1,0 +1,61 @@
+"""The manifest of a ``generate`` run (``--manifest FILE``): one JSON document, written
+atomically at the end, recording every tree and file, the parameters and the counts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..core.numbers import json_params
+from ..files import atomic_write
+from .common import PROG, treegen_version
+from .plan import Plan
+
+
+def write_manifest(plan: Plan, results: list, seconds: float, interrupted: bool,
+                   argv: list) -> None:
+    import bpy
+    out_abs = plan.out.resolve()
+
+    def rel(path: str) -> str:
+        p = Path(path).resolve()
+        return str(p.relative_to(out_abs)) if out_abs in p.parents else str(p)
+
+    trees = []
+    for r in results:
+        entry = {k: r[k] for k in ("index", "name", "preset", "seed", "status") if k in r}
+        entry["files"] = [dict(f, path=rel(f["path"])) for f in r["files"]]
+        for key in ("error", "log_tail"):
+            if key in r:
+                entry[key] = r[key]
+        entry["params"] = json_params(r["params"])
+        if "counts" in r:
+            entry["counts"] = r["counts"]
+        entry["bytes"] = sum(f.get("bytes", 0) for f in r["files"])
+        if "seconds" in r:
+            entry["seconds"] = r["seconds"]
+        trees.append(entry)
+    doc = {
+        "generator": f"TreeGen {treegen_version() or ''}".strip(),
+        "blender": bpy.app.version_string,
+        "command": [PROG, *argv],
+        "preset": plan.label,
+        "source": plan.source,
+        "out": str(out_abs),
+        "formats": plan.formats,
+        "summary": summary(results, seconds, interrupted),
+        "trees": trees,
+    }
+    atomic_write_text(plan.manifest, json.dumps(doc, indent=2, allow_nan=False) + "\n")
+
+
+def summary(results, seconds, interrupted) -> dict:
+    count = {s: sum(r["status"] == s for r in results) for s in ("written", "skipped", "failed")}
+    count["conflicts"] = sum(r["status"] == "conflict" for r in results)
+    return {"trees": len(results), **count, "seconds": round(seconds, 3),
+            "interrupted": interrupted}
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write(path, text.encode("utf-8"))
+

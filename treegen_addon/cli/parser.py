@@ -1,0 +1,123 @@
+"""The argparse definition of every command, generated where it touches parameters: the
+options that set a parameter, their help text, types and ranges come from the
+TreeGrowthProperties dataclass, so a new parameter needs no change here."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..core.numbers import number_text
+from ..core.params import field_infos, field_kind, range_text
+from .common import (DEFAULT_FORMATS, DEFAULT_NAME, FIELD_OPTIONS, FORMATS, KIND_METAVAR,
+                     NEGATED_OPTIONS, PROG, fields_by_name)
+
+
+def default_text(f) -> str:
+    value = f.default
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, tuple):
+        return ",".join(number_text(c) for c in value)
+    if isinstance(value, (int, float)):
+        return number_text(value)
+    return repr(value)
+
+
+def _field_help(f) -> str:
+    """argparse help from a field's metadata (doc, unit, range, default)."""
+    text = f.metadata["doc"]
+    rng = range_text(f)
+    if rng:
+        text += f"; range {rng}"
+    text += f"; parameter {f.name}, default {default_text(f)}"
+    return text.replace("%", "%%")  # argparse formats help with %
+
+
+def metavar(f) -> str:
+    """How a --set value is written: a choice lists its choices, other kinds their shape."""
+    if field_kind(f) == "choice":
+        return "|".join(f.metadata["choices"])
+    return KIND_METAVAR[field_kind(f)]
+
+
+def _set_epilog() -> str:
+    lines = ["parameters for --set FIELD=VALUE (treegen params describes them):"]
+    for f in field_infos():
+        lines.append(f"  {f.name}={metavar(f)}")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    fields = fields_by_name()
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Grow procedural rigged trees headless and export them.",
+        epilog="Run as `blender -b -c treegen ...` with the extension enabled, or as "
+               "`treegen ...` (pip install) or `python -m treegen_addon ...` in a Python "
+               "with the bpy module.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    gen = sub.add_parser(
+        "generate", help="grow trees and write them as glb/gltf/fbx/blend files",
+        description="Grow one or more trees and export each one. Existing files made from "
+                    "the same parameters are kept (reported as skipped), files made from "
+                    "other parameters are conflicts (exit status 1); --force replaces both.",
+        epilog=_set_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    source = gen.add_mutually_exclusive_group()
+    source.add_argument("--preset", metavar="NAME",
+                        help="a built-in or user preset id (treegen presets lists them), or "
+                             "the path of a preset file")
+    source.add_argument("--params", metavar="FILE",
+                        help="a JSON file of parameters (an object of FIELD: value, or a "
+                             "preset document); unknown keys and wrong types are errors")
+    gen.add_argument("--set", metavar="FIELD=VALUE", action="append", default=[],
+                     dest="overrides",
+                     help="override one parameter (repeatable); VALUE is read by the "
+                          "field's kind: true/false, an integer, a number, x,y,z or text")
+    for name, flag in FIELD_OPTIONS.items():
+        f = fields[name]
+        extra = (" With --count or alone: the (first) seed of the run."
+                 if name == "seed" else "")
+        gen.add_argument(flag, metavar="N", type=int, default=None, dest=f"field_{name}",
+                         help=_field_help(f) + "." + extra)
+    gen.add_argument("--seeds", metavar="LIST",
+                     help="grow one tree per seed: a comma list of seeds and ranges, "
+                          "e.g. 1,2,5-9")
+    gen.add_argument("--count", metavar="N", type=int,
+                     help="grow N trees with the seeds BASE..BASE+N-1 (BASE: --seed, else "
+                          "the parameters' seed)")
+    for name, flag in NEGATED_OPTIONS.items():
+        f = fields[name]
+        gen.add_argument(flag, action="store_true", dest=f"negate_{name}",
+                         help=f"set {name} to false ({f.metadata['doc']})")
+    gen.add_argument("--format", metavar="FMT", action="append", default=[], dest="formats",
+                     help=f"output format, repeatable or a comma list: {', '.join(FORMATS)} "
+                          f"(default: {','.join(DEFAULT_FORMATS)})")
+    gen.add_argument("--out", metavar="DIR", default=".",
+                     help="output folder, created if missing (default: the current folder)")
+    gen.add_argument("--name", metavar="PATTERN", default=DEFAULT_NAME,
+                     help="file name without extension; {preset}, {seed} and {index} (1-based) "
+                          "are replaced, with Python format specs such as {seed:04d} "
+                          f"(default: {DEFAULT_NAME})")
+    gen.add_argument("--jobs", metavar="N", type=int, default=1,
+                     help="worker processes building trees in parallel (default 1); files are "
+                          "byte-identical for every N (FBX: for the same --out, and under "
+                          "blender -c only with PYTHONHASHSEED set)")
+    gen.add_argument("--force", action="store_true",
+                     help="replace existing files (default: keep those made from the same "
+                          "parameters, report others as conflicts)")
+    gen.add_argument("--manifest", metavar="FILE",
+                     help="write a JSON record of every output: files, preset, seed, all "
+                          "parameters, counts, bytes, seconds")
+    gen.add_argument("--quiet", action="store_true",
+                     help="no progress lines; only failures and errors")
+    gen.add_argument("--verbose", action="store_true",
+                     help="let Blender and the exporters print their own messages")
+
+    pre = sub.add_parser("presets", help="list the built-in and user presets, one per line")
+    pre.add_argument("--json", action="store_true", help="print JSON instead of text")
+
+    par = sub.add_parser("params", help="describe every parameter: type, default, range, "
+                                        "description")
+    par.add_argument("--json", action="store_true", help="print JSON instead of text")
+    return parser
+

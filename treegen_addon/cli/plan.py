@@ -1,0 +1,274 @@
+"""The plan of a ``generate`` run: everything checked before the first tree is built (preset,
+parameters, seeds, names, formats, output folder, manifest path, existing files and their
+records), so that a usage error writes nothing at all. No bpy here."""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+
+from .. import presets, records
+from ..core.params import ParameterError, TreeGrowthProperties, field_infos, field_kind
+from .common import (DEFAULT_FORMATS, DEFAULT_PRESET_LABEL, FIELD_OPTIONS, FORMATS,
+                     IMAGE_SUFFIX, MAX_PARAMS_BYTES, MAX_TREES, NAME_FIELDS, NEGATED_OPTIONS,
+                     UsageError, fields_by_name, treegen_version, user_preset_dir)
+from .values import parse_overrides, parse_seed_list
+
+
+@dataclasses.dataclass
+class Tree:
+    index: int
+    seed: int
+    name: str
+    params: TreeGrowthProperties
+    outputs: list            # [(format, Path)] still to write
+    kept: list               # [(format, Path, records.SAME | records.NONE)] existing, kept
+    conflicts: list = dataclasses.field(default_factory=list)
+    # [(format, Path, differences)]: existing files made from other parameters; a tree
+    # with any is not built (nothing of it is written)
+
+
+@dataclasses.dataclass
+class Plan:
+    label: str
+    source: str | None
+    formats: list
+    out: Path
+    trees: list
+    manifest: Path | None
+    jobs: int
+    force: bool
+    quiet: bool
+    verbose: bool
+    generator: str = "TreeGen"
+
+
+def load_base(args) -> tuple[TreeGrowthProperties, str, str | None]:
+    """The parameters before overrides, a label for {preset}, and where they came from."""
+    if args.preset is not None:
+        try:
+            path = presets.resolve_preset(args.preset, user_preset_dir())
+            params = presets.load_preset(path)
+        except presets.PresetError as err:
+            raise UsageError(f"--preset: {err}") from None
+        label = args.preset if presets.is_valid_id(args.preset) else path.stem
+        return params, label, str(path)
+    if args.params is not None:
+        return load_params_file(Path(args.params)), Path(args.params).stem, args.params
+    return TreeGrowthProperties(), DEFAULT_PRESET_LABEL, None
+
+
+def load_params_file(path: Path) -> TreeGrowthProperties:
+    """A JSON parameter file: an object of parameters, or a preset document (with a
+    "params" key). Same rules as presets: unknown keys and wrong types are errors."""
+    where = f"--params {str(path)!r}"
+    try:
+        doc, problems = presets.read_json(path, MAX_PARAMS_BYTES)
+    except presets.PresetError as err:
+        raise UsageError(f"--params: {err}") from None
+    if problems:
+        raise UsageError([f"{where}: {p}" for p in problems])
+    if isinstance(doc, dict) and "params" in doc:
+        try:
+            return presets.load_preset(path)
+        except presets.PresetError as err:
+            raise UsageError(f"--params: {err}") from None
+    try:
+        return TreeGrowthProperties.from_dict(doc)
+    except ParameterError as err:
+        raise UsageError([f"{where}: {p}" for p in err.problems]) from None
+
+
+def apply_overrides(base: TreeGrowthProperties, args) -> TreeGrowthProperties:
+    data = base.to_dict()
+    data.update(parse_overrides(args.overrides))
+    for name in FIELD_OPTIONS:
+        value = getattr(args, f"field_{name}")
+        if value is not None and name != "seed":
+            data[name] = value
+    for name in NEGATED_OPTIONS:
+        if getattr(args, f"negate_{name}"):
+            data[name] = False
+    try:
+        return TreeGrowthProperties.from_dict(data)
+    except ParameterError as err:
+        raise UsageError(err.problems) from None
+
+
+def check_image_files(params: TreeGrowthProperties) -> TreeGrowthProperties:
+    """Image parameters (``*_image``: paths, "" for the generated texture) must name
+    readable files - found now, not as a failure of every tree. Relative paths are made
+    absolute, so worker processes and the manifest see the file that was checked."""
+    changes, problems = {}, []
+    for f in field_infos():
+        value = getattr(params, f.name)
+        if not f.name.endswith(IMAGE_SUFFIX) or field_kind(f) != "str" or not value:
+            continue
+        path = Path(value).expanduser()
+        if not path.is_file() or not os.access(path, os.R_OK):
+            problems.append(f"{f.name}: no readable image file {value!r}")
+        else:
+            changes[f.name] = str(path.resolve())
+    if problems:
+        raise UsageError(problems)
+    return params.replace(**changes)
+
+
+def plan_seeds(params: TreeGrowthProperties, args) -> list[int]:
+    seed_field = fields_by_name()["seed"]
+    lo, hi = seed_field.metadata["min"], seed_field.metadata["max"]
+    if args.seeds is not None and (args.field_seed is not None or args.count is not None):
+        raise UsageError("--seeds cannot be combined with --seed or --count")
+    if args.seeds is not None:
+        seeds = parse_seed_list(args.seeds)
+        bad = sorted({s for s in seeds if not 1 <= s <= hi})
+        if bad:
+            raise UsageError(f"--seeds: {bad[:5]} outside [1, {hi}] (0 means 'from the "
+                             "clock' and cannot be listed)")
+        dupes = sorted(s for s, n in collections.Counter(seeds).items() if n > 1)
+        if dupes:
+            raise UsageError(f"--seeds: {dupes[:5]} listed more than once")
+    else:
+        base = args.field_seed if args.field_seed is not None else params.seed
+        if not lo <= base <= hi:
+            raise UsageError(f"--seed: {base} outside [{lo}, {hi}]")
+        if base == 0:
+            base = params.resolved_seed()
+        count = 1 if args.count is None else args.count
+        if not 1 <= count <= MAX_TREES:
+            raise UsageError(f"--count: {count} outside [1, {MAX_TREES}]")
+        if base + count - 1 > hi:
+            raise UsageError(f"--count: seeds {base}..{base + count - 1} go past {hi}")
+        seeds = list(range(base, base + count))
+    if len(seeds) > MAX_TREES:
+        raise UsageError(f"{len(seeds)} trees requested; at most {MAX_TREES} per run")
+    return seeds
+
+
+def parse_formats(values) -> list[str]:
+    formats = []
+    for value in values or DEFAULT_FORMATS:
+        for fmt in value.split(","):
+            fmt = fmt.strip().lower().lstrip(".")
+            if fmt not in FORMATS:
+                raise UsageError(f"--format: {fmt!r} is not one of {', '.join(FORMATS)}")
+            if fmt not in formats:
+                formats.append(fmt)
+    return formats
+
+
+def tree_name(pattern: str, label: str, seed: int, index: int) -> str:
+    try:
+        name = pattern.format(preset=label, seed=seed, index=index)
+    except KeyError as err:
+        raise UsageError(f"--name {pattern!r}: unknown field {{{err.args[0]}}}; use "
+                         + ", ".join("{" + n + "}" for n in NAME_FIELDS)) from None
+    except (ValueError, IndexError, TypeError) as err:
+        raise UsageError(f"--name {pattern!r}: {err}") from None
+    if (not name or name in (".", "..") or name.startswith(".") or "/" in name
+            or "\\" in name or "\0" in name or os.sep in name):
+        raise UsageError(f"--name {pattern!r} gives {name!r}: a file name must not be empty, "
+                         "start with '.' or contain a path separator")
+    return name
+
+
+def _nearest_existing(path: Path) -> Path:
+    for candidate in [path, *path.parents]:
+        if candidate.exists():
+            return candidate
+    return Path(path.anchor or ".")
+
+
+def _probe_writable(folder: Path, what: str) -> None:
+    """Check that files can be created in ``folder`` (by creating and removing one: as
+    root, permission bits say nothing)."""
+    if not folder.is_dir():
+        raise UsageError(f"{what}: {str(folder)!r} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".treegen-probe-", dir=folder)
+    except OSError as err:
+        raise UsageError(f"{what}: cannot write in {str(folder)!r}: "
+                         f"{err.strerror or err}") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def check_out_dir(out: Path) -> None:
+    """Raise UsageError unless ``out`` is (or can be made as) a writable folder; nothing is
+    created here (the folder is made just before the first tree)."""
+    if out.exists():
+        if not out.is_dir():
+            raise UsageError(f"--out: {str(out)!r} exists and is not a folder")
+        _probe_writable(out, "--out")
+        return
+    ancestor = _nearest_existing(out.parent if out.parent != out else out)
+    if not ancestor.is_dir():
+        raise UsageError(f"--out: cannot create {str(out)!r}: {str(ancestor)!r} is not a "
+                         "folder")
+    _probe_writable(ancestor, "--out")
+
+
+def check_manifest_path(manifest: Path) -> None:
+    """The manifest's folder must exist or be creatable (it is made at the end)."""
+    if manifest.is_dir():
+        raise UsageError(f"--manifest: {str(manifest)!r} is a folder")
+    ancestor = _nearest_existing(manifest.parent)
+    if not ancestor.is_dir():
+        raise UsageError(f"--manifest: cannot create {str(manifest)!r}: {str(ancestor)!r} "
+                         "is not a folder")
+    _probe_writable(ancestor, "--manifest")
+
+
+def make_plan(args) -> Plan:
+    if args.jobs < 1:
+        raise UsageError(f"--jobs: {args.jobs} must be at least 1")
+    base, label, source = load_base(args)
+    params = check_image_files(apply_overrides(base, args))
+    seeds = plan_seeds(params, args)
+    formats = parse_formats(args.formats)
+    out = Path(args.out).expanduser()
+    check_out_dir(out)
+    manifest = Path(args.manifest).expanduser() if args.manifest else None
+    if manifest is not None:
+        check_manifest_path(manifest)
+    trees, seen = [], {}
+    for index, seed in enumerate(seeds, start=1):
+        name = tree_name(args.name, label, seed, index)
+        if name in seen:
+            raise UsageError(f"--name {args.name!r}: trees {seen[name]} and {index} would "
+                             f"both be called {name!r} (add {{seed}} or {{index}})")
+        seen[name] = index
+        tree_params = params.replace(seed=seed)
+        outputs, kept, conflicts = [], [], []
+        for fmt in formats:
+            path = out / f"{name}.{fmt}"
+            if path.exists() and path.is_dir():
+                raise UsageError(f"{str(path)!r} is a folder")
+            if not path.exists() or args.force:
+                outputs.append((fmt, path))
+                continue
+            # An existing file is kept when it was made from these parameters (or has no
+            # record of what it was made from); made from others, it is a conflict.
+            verdict, diffs = records.check(path, fmt, tree_params)
+            if verdict == records.OTHER:
+                conflicts.append((fmt, path, diffs))
+            else:
+                kept.append((fmt, path, verdict))
+        if conflicts:
+            outputs = []    # never a mix of files from two parameter sets under one name
+        trees.append(Tree(index, seed, name, tree_params, outputs, kept, conflicts))
+    if manifest is not None and any(manifest.resolve() == p.resolve()
+                                    for t in trees for p in _paths(t)):
+        raise UsageError(f"--manifest {str(manifest)!r} is also an output file")
+    return Plan(label=label, source=source, formats=formats, out=out,
+                trees=trees, manifest=manifest, jobs=args.jobs, force=args.force,
+                quiet=args.quiet, verbose=args.verbose,
+                generator=f"TreeGen {treegen_version() or ''}".strip())
+
+
+def _paths(tree: Tree) -> list:
+    return [entry[1] for entry in tree.outputs + tree.kept + tree.conflicts]
+
