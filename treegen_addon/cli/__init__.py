@@ -36,6 +36,7 @@ from .common import FIELD_OPTIONS, NEGATED_OPTIONS, PROG, UsageError
 from .generate import cmd_generate
 from .listings import cmd_params, cmd_presets, parameter_table
 from .parser import build_parser
+from .shards import cmd_manifest
 from .values import parse_overrides, parse_seed_list, parse_value
 
 
@@ -50,6 +51,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "generate":
             return cmd_generate(args, argv)
+        if args.command == "manifest":
+            return cmd_manifest(args, argv)
         if args.command == "presets":
             return cmd_presets(args)
         return cmd_params(args)

@@ -27,7 +27,11 @@ def cmd_generate(args, argv) -> int:
               f"{totals['written']} written, {totals['skipped']} skipped, "
               f"{totals['failed']} failed"
               + (f", {len(conflicts)} in conflict" if conflicts else "")
-              + ("; interrupted" if interrupted else ""), file=sys.stderr)
+              + ("; interrupted" if interrupted else "")
+              + (f" (shard {plan.run['shard']} of a run of {plan.run['trees']})"
+                 if plan.run.get("shard") else "")
+              + (f"; {len(plan.carried)} more already done in {str(plan.only_missing)!r}"
+                 if plan.only_missing is not None else ""), file=sys.stderr)
     for r in failed:
         print(f"{PROG}: failed: {r['name']} (seed {r['seed']}): {r.get('error', '')}",
               file=sys.stderr)

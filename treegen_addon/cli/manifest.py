@@ -43,17 +43,32 @@ def write_manifest(plan: Plan, results: list, seconds: float, interrupted: bool,
         "source": plan.source,
         "out": str(out_abs),
         "formats": plan.formats,
-        "summary": summary(results, seconds, interrupted),
-        "trees": trees,
+        "run": plan.run,
+        "summary": summary(results, seconds, interrupted, plan),
+        "trees": sorted(trees + plan.carried, key=lambda t: t["index"]),
+        "missing": missing(plan, results),
     }
     atomic_write_text(plan.manifest, json.dumps(doc, indent=2, allow_nan=False) + "\n")
 
 
-def summary(results, seconds, interrupted) -> dict:
-    count = {s: sum(r["status"] == s for r in results) for s in ("written", "skipped", "failed")}
-    count["conflicts"] = sum(r["status"] == "conflict" for r in results)
-    return {"trees": len(results), **count, "seconds": round(seconds, 3),
+def summary(results, seconds, interrupted, plan: Plan | None = None) -> dict:
+    """The counts of a run; with ``plan``, of its manifest (the trees --only-missing
+    carried over included, as ``carried``, and the trees not built as ``missing``)."""
+    entries = list(results) + (plan.carried if plan is not None else [])
+    count = {s: sum(r["status"] == s for r in entries) for s in ("written", "skipped", "failed")}
+    count["conflicts"] = sum(r["status"] == "conflict" for r in entries)
+    extra = {}
+    if plan is not None:
+        extra = {"carried": len(plan.carried), "missing": len(missing(plan, results))}
+    return {"trees": len(entries), **count, **extra, "seconds": round(seconds, 3),
             "interrupted": interrupted}
+
+
+def missing(plan: Plan, results: list) -> list:
+    """The trees of the plan that have no result (the run was interrupted first)."""
+    done = {r["index"] for r in results}
+    return [{"index": t.index, "name": t.name, "seed": t.seed} for t in plan.trees
+            if t.index not in done]
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -108,10 +108,38 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--manifest", metavar="FILE",
                      help="write a JSON record of every output: files, preset, seed, all "
                           "parameters, counts, bytes, seconds")
+    gen.add_argument("--shard", metavar="K/N",
+                     help="build only the K-th of N slices of the run's trees (K from 1 to "
+                          "N; tree i belongs to shard ((i-1) mod N)+1): N jobs with the same "
+                          "options write exactly the files of one run; each writes its own "
+                          f"manifest, and `{PROG} manifest merge` joins them")
+    gen.add_argument("--only-missing", metavar="MANIFEST",
+                     help="build only the trees that MANIFEST (of this same run, a shard "
+                          "or merged) does not list as written or skipped; the new manifest "
+                          "lists them all")
     gen.add_argument("--quiet", action="store_true",
                      help="no progress lines; only failures and errors")
     gen.add_argument("--verbose", action="store_true",
                      help="let Blender and the exporters print their own messages")
+
+    man = sub.add_parser("manifest", help="work with the manifests of generate runs")
+    man_sub = man.add_subparsers(dest="manifest_command", metavar="ACTION", required=True)
+    merge = man_sub.add_parser(
+        "merge", help="join the manifests of the shards of one run into one",
+        description="Join the manifests that `generate --shard K/N` wrote into the manifest "
+                    "of the whole run. Refuses (exit status 2, nothing written) manifests "
+                    "of different runs or parameters, two manifests of one shard, and "
+                    "missing shards (unless --partial); reports the trees that failed or "
+                    "are missing (exit status 1), which `generate ... --only-missing OUT` "
+                    "then builds.")
+    merge.add_argument("out", metavar="OUT.json", help="the merged manifest to write")
+    merge.add_argument("inputs", metavar="IN.json", nargs="+",
+                       help="the shards' manifests, one per shard, in any order")
+    merge.add_argument("--partial", action="store_true",
+                       help="merge even when shards are missing (their trees are listed as "
+                            "missing)")
+    merge.add_argument("--quiet", action="store_true",
+                       help="no summary; only problems")
 
     pre = sub.add_parser("presets", help="list the built-in and user presets, one per line")
     pre.add_argument("--json", action="store_true", help="print JSON instead of text")

@@ -15,7 +15,8 @@ from ..core.params import ParameterError, TreeGrowthProperties, field_infos, fie
 from .common import (DEFAULT_FORMATS, DEFAULT_PRESET_LABEL, FIELD_OPTIONS, FORMATS,
                      IMAGE_SUFFIX, MAX_PARAMS_BYTES, MAX_TREES, NAME_FIELDS, NEGATED_OPTIONS,
                      UsageError, fields_by_name, treegen_version, user_preset_dir)
-from .values import parse_overrides, parse_seed_list
+from . import shards
+from .values import parse_overrides, parse_seed_list, seed_list_text
 
 
 @dataclasses.dataclass
@@ -44,6 +45,13 @@ class Plan:
     quiet: bool
     verbose: bool
     generator: str = "TreeGen"
+    # The whole run that ``trees`` are (a slice of): {"trees": count, "seeds": "1-20",
+    # "name": pattern, "shard": "K/N" or None} - what shard manifests must agree on.
+    run: dict = dataclasses.field(default_factory=dict)
+    # --only-missing: the manifest entries of the trees it lists as done (not rebuilt,
+    # listed again in this run's manifest), and that manifest's path.
+    carried: list = dataclasses.field(default_factory=list)
+    only_missing: Path | None = None
 
 
 def load_base(args) -> tuple[TreeGrowthProperties, str, str | None]:
@@ -234,13 +242,29 @@ def make_plan(args) -> Plan:
     manifest = Path(args.manifest).expanduser() if args.manifest else None
     if manifest is not None:
         check_manifest_path(manifest)
-    trees, seen = [], {}
+    shard = shards.parse_shard(args.shard) if args.shard is not None else None
+    named, seen = [], {}
     for index, seed in enumerate(seeds, start=1):
         name = tree_name(args.name, label, seed, index)
         if name in seen:
             raise UsageError(f"--name {args.name!r}: trees {seen[name]} and {index} would "
                              f"both be called {name!r} (add {{seed}} or {{index}})")
         seen[name] = index
+        named.append((index, seed, name))
+    run = {"trees": len(seeds), "seeds": seed_list_text(seeds), "name": args.name,
+           "shard": shards.shard_text(shard)}
+    # Every check above covers the whole run (so that every shard refuses the same
+    # mistakes); the files of the other shards' trees are not looked at.
+    named = [entry for entry in named if shards.in_shard(entry[0], shard)]
+    carried, only_missing = [], None
+    if args.only_missing is not None:
+        only_missing = Path(args.only_missing).expanduser()
+        done = shards.done_trees(only_missing, label=label, out=out, formats=formats,
+                                 run=run, params=params, named=named)
+        carried = [done[index] for index, _seed, _name in named if index in done]
+        named = [entry for entry in named if entry[0] not in done]
+    trees = []
+    for index, seed, name in named:
         tree_params = params.replace(seed=seed)
         outputs, kept, conflicts = [], [], []
         for fmt in formats:
@@ -266,7 +290,8 @@ def make_plan(args) -> Plan:
     return Plan(label=label, source=source, formats=formats, out=out,
                 trees=trees, manifest=manifest, jobs=args.jobs, force=args.force,
                 quiet=args.quiet, verbose=args.verbose,
-                generator=f"TreeGen {treegen_version() or ''}".strip())
+                generator=f"TreeGen {treegen_version() or ''}".strip(), run=run,
+                carried=carried, only_missing=only_missing)
 
 
 def _paths(tree: Tree) -> list:

@@ -86,3 +86,18 @@ def parse_seed_list(text: str) -> list[int]:
         raise UsageError("--seeds: no seeds given")
     return seeds
 
+
+
+def seed_list_text(seeds) -> str:
+    """[1, 2, 3, 5, 7, 8] -> '1-3,5,7-8' (the reverse of parse_seed_list; order kept)."""
+    parts, start, prev = [], None, None
+    for seed in seeds:
+        if start is not None and seed == prev + 1:
+            prev = seed
+            continue
+        if start is not None:
+            parts.append(str(start) if start == prev else f"{start}-{prev}")
+        start = prev = seed
+    if start is not None:
+        parts.append(str(start) if start == prev else f"{start}-{prev}")
+    return ",".join(parts)
