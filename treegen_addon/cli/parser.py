@@ -102,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="worker processes building trees in parallel (default 1); files are "
                           "byte-identical for every N (FBX: for the same --out, and under "
                           "blender -c only with PYTHONHASHSEED set)")
+    gen.add_argument("--cluster", metavar="ADDRESS",
+                     help="build the trees on a Dask distributed cluster, one tree per task: "
+                          "the address of a running scheduler (tcp://host:8786; its workers "
+                          "write to --out, which they must see), or local:N to start N "
+                          "worker processes here; needs dask[distributed]")
     gen.add_argument("--force", action="store_true",
                      help="replace existing files (default: keep those made from the same "
                           "parameters, report others as conflicts)")

@@ -52,6 +52,7 @@ class Plan:
     # listed again in this run's manifest), and that manifest's path.
     carried: list = dataclasses.field(default_factory=list)
     only_missing: Path | None = None
+    cluster: str | None = None     # --cluster: a Dask scheduler's address, or local:N
 
 
 def load_base(args) -> tuple[TreeGrowthProperties, str, str | None]:
@@ -233,6 +234,12 @@ def check_manifest_path(manifest: Path) -> None:
 def make_plan(args) -> Plan:
     if args.jobs < 1:
         raise UsageError(f"--jobs: {args.jobs} must be at least 1")
+    if args.cluster is not None:
+        if args.jobs != 1:
+            raise UsageError("--cluster and --jobs exclude each other: the cluster's "
+                             "workers build the trees")
+        from . import cluster
+        cluster.check(args.cluster)
     base, label, source = load_base(args)
     params = check_image_files(apply_overrides(base, args))
     seeds = plan_seeds(params, args)
@@ -291,7 +298,7 @@ def make_plan(args) -> Plan:
                 trees=trees, manifest=manifest, jobs=args.jobs, force=args.force,
                 quiet=args.quiet, verbose=args.verbose,
                 generator=f"TreeGen {treegen_version() or ''}".strip(), run=run,
-                carried=carried, only_missing=only_missing)
+                carried=carried, only_missing=only_missing, cluster=args.cluster)
 
 
 def _paths(tree: Tree) -> list:

@@ -6,12 +6,14 @@ A runner is a function ``runner(trees, plan, finish, ctrl_c)``: it builds every 
 ``trees`` (each as the task :func:`task` describes, with ``export.run_task``), calls
 ``finish(tree, result)`` in this process as each one ends (in any order; a tree whose worker
 died gets :func:`failed_result`), starts no new tree once ``ctrl_c.is_set()``, and raises
-KeyboardInterrupt when it stopped early. The local runners (one process, or a pool of
-worker processes) are in local.py.
+KeyboardInterrupt when it stopped early. :func:`open_runner` chooses one: the local runners
+(one process, or a pool of worker processes) are in local.py, the Dask runner
+(``--cluster``) in cluster.py.
 """
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -38,9 +40,17 @@ def task(tree: Tree, plan: Plan) -> dict:
 
 
 def failed_result(tree: Tree, plan: Plan, error: str) -> dict:
-    """The result of a tree whose worker could not report one (it died)."""
+    """The result of a tree whose worker could not report one (it died). The files it
+    finished before (complete: written atomically, and made from these parameters) are
+    listed, so that the manifest names every file on disk."""
+    files = []
+    for fmt, path in tree.outputs:
+        if path.is_file() and records.check(path, fmt, tree.params)[0] == records.SAME:
+            files.append({"format": fmt, "path": str(path), "status": "written",
+                          "bytes": path.stat().st_size})
     return {"index": tree.index, "name": tree.name, "preset": plan.label, "seed": tree.seed,
-            "params": tree.params.to_dict(), "files": [], "status": "failed", "error": error}
+            "params": tree.params.to_dict(), "files": files, "status": "failed",
+            "error": error}
 
 
 def kept_entry(fmt, path: Path, verdict: str) -> dict:
@@ -110,10 +120,25 @@ def conflict_text(result: dict) -> str:
     return text + "; nothing written (--force replaces the files)"
 
 
+def open_runner(plan: Plan, count: int):
+    """The runner for ``count`` trees, as a context manager (a cluster is connected or
+    started on entering, and let go on leaving)."""
+    if plan.cluster is not None and count:
+        from . import cluster
+        return cluster.runner(plan)
+    from . import local
+    return contextlib.nullcontext(local.runner(plan, count))
+
+
 def run_plan(plan: Plan) -> tuple[list, bool]:
     """Build and write every tree; (results by index, interrupted)."""
-    plan.out.mkdir(parents=True, exist_ok=True)
     to_build = [t for t in plan.trees if t.outputs]
+    with open_runner(plan, len(to_build)) as runner:
+        return _run(plan, to_build, runner)
+
+
+def _run(plan: Plan, to_build: list, runner) -> tuple[list, bool]:
+    plan.out.mkdir(parents=True, exist_ok=True)
     progress = Progress(len(plan.trees), len(to_build), plan.jobs, plan.quiet)
     results = {}
     for tree in plan.trees:
@@ -131,8 +156,6 @@ def run_plan(plan: Plan) -> tuple[list, bool]:
         results[tree.index] = result
         progress.report(result, built=True)
 
-    from . import local
-    runner = local.runner(plan, len(to_build))
     interrupted = False
     ctrl_c = CtrlC()
     try:

@@ -1,0 +1,230 @@
+"""The Dask runner (``--cluster ADDRESS``, ``--cluster local:N``; see run.py for what a
+runner does): every tree is one task on a Dask distributed cluster. Each worker process
+imports bpy and builds and writes its trees itself, into the output folder (a shared file
+system); this process only gathers the results, shows progress and writes the manifest.
+
+* ``ADDRESS`` is a running scheduler (``tcp://host:8786``, or a scheduler file's path);
+  its workers need TreeGen importable (``pip install`` it, or ``PYTHONPATH``) and, for
+  byte-identical FBX files, ``PYTHONHASHSEED=0`` in their environment.
+* ``local:N`` starts a ``LocalCluster`` of N worker processes (one thread each) here and
+  stops it at the end.
+
+A worker builds one tree at a time (bpy is one per process and not thread-safe). Files are
+written as by ``--jobs``: atomically, skipped or replaced (``--force``) by the same rules.
+Ctrl-C sets a cluster-wide event that every task checks before it starts, so the trees in
+progress finish (and are in the manifest) and no other tree is started; a second Ctrl-C
+cancels everything at once. A tree whose worker died is retried by Dask on another worker
+(up to the scheduler's ``allowed-failures``); after that it is reported as failed.
+
+Dask is optional: nothing else imports this module's dependencies.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import re
+import signal
+import sys
+import threading
+import uuid
+
+from .common import PROG, UsageError
+from .plan import Plan
+from .run import failed_result, task
+
+TESTED = "dask==2026.11.0 distributed==2026.11.0"
+INSTALL = (f"--cluster needs Dask's distributed scheduler, which is not installed: "
+           f"pip install 'dask[distributed]' (tested with {TESTED}) into this Python, "
+           "and into the workers' Python")
+LOCAL = "local:"
+POLL = 0.25                     # seconds between looks at Ctrl-C while trees are built
+
+
+def check(address: str) -> None:
+    """--cluster's value, and Dask, before anything is built (UsageError: exit 2)."""
+    if address.startswith(LOCAL):
+        count = address[len(LOCAL):]
+        if not count.isdigit() or not 1 <= int(count) <= 1024:
+            raise UsageError(f"--cluster {address}: expected local:N with N worker "
+                             "processes, 1 to 1024")
+    elif not address.strip():
+        raise UsageError("--cluster: expected a scheduler address (tcp://host:8786) or "
+                         "local:N")
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise UsageError(INSTALL) from None
+
+
+# --- this process: the client --------------------------------------------------------------
+
+@contextlib.contextmanager
+def runner(plan: Plan):
+    """A runner on the cluster ``plan.cluster`` names, connected (or started) before the
+    first tree; a scheduler that cannot be reached is a UsageError (nothing written)."""
+    import distributed
+    level = logging.WARNING if plan.verbose else logging.ERROR
+    for name in ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(level)
+    cluster = None
+    try:
+        if plan.cluster.startswith(LOCAL):
+            from .local import can_spawn_bpy_workers
+            if not can_spawn_bpy_workers():
+                raise UsageError(f"--cluster {plan.cluster}: worker processes need a Python "
+                                 "with the bpy module; inside Blender use a cluster's "
+                                 "address")
+            # The worker processes inherit SIGINT ignored (Python keeps an ignored SIGINT):
+            # a Ctrl-C in the terminal reaches the whole process group, and this process
+            # decides what stops.
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = distributed.LocalCluster(
+                    n_workers=int(plan.cluster[len(LOCAL):]), threads_per_worker=1,
+                    processes=True, dashboard_address=None, silence_logs=level,
+                    worker_class=_nanny_class(os.environ.get("PYTHONHASHSEED")))
+            finally:
+                signal.signal(signal.SIGINT, previous)
+            client = distributed.Client(cluster)
+        else:
+            try:
+                if os.path.isfile(plan.cluster):     # a scheduler file (dask scheduler
+                    client = distributed.Client(      # --scheduler-file FILE)
+                        scheduler_file=plan.cluster, timeout="20s")
+                else:
+                    client = distributed.Client(plan.cluster, timeout="20s")
+            except (OSError, TimeoutError, ValueError) as err:
+                raise UsageError(f"--cluster {plan.cluster}: cannot reach the scheduler: "
+                                 f"{err}") from None
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
+    try:
+        yield lambda trees, plan, finish, ctrl_c: run_cluster(client, trees, plan, finish,
+                                                              ctrl_c)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _nanny_class(salt: str | None):
+    """Dask's Nanny, but starting its worker process with this process's hash salt: the
+    FBX writer derives object ids from string hashes, and a Nanny replaces a
+    PYTHONHASHSEED of 0 (what ``python -m treegen_addon`` and ``treegen`` set) by its own."""
+    import distributed
+
+    class Nanny(distributed.Nanny):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            if salt is not None:
+                self.pre_spawn_env["PYTHONHASHSEED"] = salt
+
+    return Nanny
+
+
+def salt_probe() -> int:
+    """The same number in two processes when they hash strings with the same salt."""
+    return hash("treegen: FBX object ids")
+
+
+def run_cluster(client, trees, plan: Plan, finish, ctrl_c) -> None:
+    import distributed
+    run_id = uuid.uuid4().hex[:12]
+    stop = distributed.Event(f"treegen-stop-{run_id}", client=client)
+    futures = {}
+    for tree in trees:
+        future = client.submit(build, task(tree, plan), stop.name, pure=False,
+                               key=f"treegen-{run_id}-{tree.index}")
+        futures[future] = tree
+    pending, stopped, warned = set(futures), False, False
+    try:
+        while pending:
+            if ctrl_c.is_set() and not stopped:
+                stop.set()      # no task starts a tree now; the running ones finish
+                stopped = True
+            try:
+                done, pending = distributed.wait(pending, timeout=POLL,
+                                                 return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for future in sorted(done, key=lambda f: futures[f].index):
+                tree = futures[future]
+                if future.status == "error":
+                    err = future.exception()
+                    result = failed_result(tree, plan, "worker failed: "
+                                           f"{type(err).__name__}: {err}")
+                elif future.status == "finished":
+                    result = future.result()
+                    if result is None:          # not started: stopped by Ctrl-C
+                        continue
+                    if result.pop("salt") != salt_probe() and not warned and (
+                            "fbx" in plan.formats):
+                        warned = True
+                        print(f"{PROG}: --cluster: the workers hash strings with another "
+                              "salt than this process, so their FBX files are not byte for "
+                              "byte those of a --jobs run (they are valid); start the "
+                              "workers with PYTHONHASHSEED=0 and --no-nanny",
+                              file=sys.stderr)
+                else:                           # cancelled (the scheduler went away)
+                    continue
+                finish(tree, result)
+        remove_stale_temp_files(plan, trees)
+        if ctrl_c.is_set():
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        client.cancel(list(pending), force=True)
+        raise
+
+
+# Temporary names of export.temp_path: ".oak_1.tmp123.glb", "oak_1.tmp123-fbx".
+_TEMP = re.compile(r"^\.(?P<a>.+)\.tmp\d+\.(?:glb|gltf)$|^(?P<b>.+)\.tmp\d+-(?:fbx|blend)$")
+
+
+def remove_stale_temp_files(plan: Plan, trees) -> None:
+    """A worker that died (killed, out of memory) mid-export leaves its temporary file;
+    once every tree of the run has ended, the temporary files of its trees are stale."""
+    names = {t.name for t in trees}
+    try:
+        entries = list(os.scandir(plan.out))
+    except OSError:
+        return
+    for entry in entries:
+        match = _TEMP.match(entry.name)
+        if match and (match["a"] or match["b"]) in names and entry.is_file():
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+
+
+# --- a worker process: the task --------------------------------------------------------------
+
+_lock = threading.Lock()
+_ready = False
+
+
+def build(task: dict, stop_name: str) -> dict | None:
+    """One tree, in a Dask worker: None when the run was stopped before it started."""
+    from distributed import Event
+    with _lock:                 # one tree at a time per process, whatever its threads
+        if Event(stop_name).is_set():
+            return None
+        _init_worker()
+        from .. import export
+        return dict(export.run_task(task), salt=salt_probe())
+
+
+def _init_worker() -> None:
+    """What worker.init does for a pool process, from a task thread: drop folders with a
+    pure-Python bpy package that would shadow the module, import bpy, register."""
+    global _ready
+    if _ready:
+        return
+    from .. import worker
+    sys.path[:] = [p for p in sys.path if not worker._shadows_bpy(p)]
+    import bpy  # noqa: F401
+    from .. import export
+    export.worker_init()
+    _ready = True
