@@ -720,6 +720,9 @@ def main(argv=None) -> int:
     ap.add_argument("--core-only", action="store_true", help="only the core stages")
     ap.add_argument("--profile", metavar="WORKLOAD", help="cProfile one operator call")
     ap.add_argument("--out", default=str(ROOT / "out"), help="output directory (bench.json)")
+    ap.add_argument("--batch", action=argparse.BooleanOptionalAction, default=None,
+                    help="also trees/s of generate --jobs 2 and --cluster local:2 on "
+                         "W-default (bench/throughput.py; default: on for the full run)")
     args = ap.parse_args(argv)
 
     out_dir = Path(args.out)
@@ -768,6 +771,11 @@ def main(argv=None) -> int:
                  / large["stages"]["core_total"]["per_node_median"])
         print(f"target W-shape core per node <= {SHAPE_PER_NODE_LIMIT}x W-large's: {ratio:.2f}x "
               f"-> {'MET' if ratio <= SHAPE_PER_NODE_LIMIT else 'MISSED'}")
+    if args.batch or (args.batch is None and not (args.quick or args.huge or args.workloads
+                                                   or args.seeds or args.core_only)):
+        import throughput
+        print(throughput.table(throughput.measure(out_dir, log)))
+        print()
     print(f"wrote {out_dir / 'bench.json'} in {perf() - started:.0f} s")
     return 0
 
