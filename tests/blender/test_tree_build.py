@@ -10,6 +10,7 @@ import pytest
 from treegen_addon.blender import animation, build
 from treegen_addon.core import build_tree
 from treegen_addon.core.model import END
+from treegen_addon.core.wind import rest_space_axes
 
 SEED = 11
 
@@ -105,20 +106,28 @@ def test_leaf_material_is_alpha_clipped_and_two_sided(scene):
     assert math_node.inputs[0].links[0].from_node.type == 'TEX_IMAGE'
 
 
-def test_wind_action_has_a_quaternion_set_per_bone_and_loops(scene):
+def test_wind_action_has_one_angle_curve_per_bone_and_loops(scene):
     arm_ob = add_tree()
     model = core_model(arm_ob)
     action = arm_ob.animation_data.action
     assert action.name == "Tree_Wind"
     curves = animation.action_fcurves(action, arm_ob)
-    by_bone = {}
+    assert sorted(fc.data_path for fc in curves) == sorted(
+        f'pose.bones["{n}"].rotation_axis_angle' for n in model.bones.names)
+    axes = rest_space_axes(model.bones, model.wind.axis)
     for fc in curves:
-        assert fc.data_path.endswith("rotation_quaternion")
-        name = fc.data_path.split('"')[1]
-        by_bone.setdefault(name, set()).add(fc.array_index)
-        assert len(fc.keyframe_points) == model.params.wind_keys
+        assert fc.array_index == 0
+        b = model.bones.names.index(fc.data_path.split('"')[1])
+        co = np.empty(2 * len(fc.keyframe_points), np.float32)
+        fc.keyframe_points.foreach_get("co", co)
+        # the seed's keys: half the angle is the quaternion's, about the bone's sway axis
+        q = model.wind.quaternions[b]
+        np.testing.assert_allclose(np.cos(co[1::2] / 2), q[:, 0], atol=1e-6)
+        np.testing.assert_allclose(np.sin(co[1::2] / 2)[:, None] * axes[b], q[:, 1:], atol=1e-6)
         assert any(m.type == 'CYCLES' for m in fc.modifiers)
-    assert by_bone == {n: {0, 1, 2, 3} for n in model.bones.names}
+        pose_bone = arm_ob.pose.bones[model.bones.names[b]]
+        assert pose_bone.rotation_mode == 'AXIS_ANGLE'
+        np.testing.assert_allclose(pose_bone.rotation_axis_angle[1:], axes[b], atol=1e-6)
 
     fps = scene.render.fps / scene.render.fps_base
     period = model.params.wind_period * fps

@@ -1,9 +1,23 @@
 """Wind keys -> a looping action on the armature, in bulk.
 
-One action holds, per bone, four F-curves ``pose.bones["<name>"].rotation_quaternion``
-(w, x, y, z), grouped under the bone's name as Blender's own keying does. Keys go in with
-``keyframe_points.add`` + ``foreach_set``; each curve gets a CYCLES modifier so the sway loops
-forever, and the action is marked cyclic over one loop so exporters (glTF) sample one period.
+The sway turns each bone about one fixed axis (up x wind, in the bone's rest space), so one
+animated channel per bone carries it. Two layouts (``rotation=``):
+
+* ``'AXIS_ANGLE'`` (what the tree builder writes): the pose bone is in axis-angle rotation
+  mode, its axis (``rotation_axis_angle[1:4]``) is set once and not animated, and one F-curve
+  per bone, ``pose.bones["<name>"].rotation_axis_angle`` index 0, keys the angle. A quarter
+  of the curves of the quaternion layout - and F-curve creation is quadratic (below).
+* ``'QUATERNION'``: four F-curves ``pose.bones["<name>"].rotation_quaternion`` (w, x, y, z).
+
+Both key the same seed keys at the same frames with the same (auto-clamped Bezier or linear)
+interpolation; between keys they differ only by interpolating the angle rather than the
+quaternion components (measured on W-large seed 1, 4,642 bones, every frame and subframe of
+the loop: pose matrices within 1.0e-5). Curves are grouped under the bone's name as Blender's
+own keying does. Keys go in with ``keyframe_points.add`` + ``foreach_set``; each curve gets a
+CYCLES modifier so the sway loops forever, and the action is marked cyclic over one loop so
+exporters sample one period. Blender's glTF exporter samples axis-angle bones every frame
+(correct, larger); the command line's glTF writer (``export.py``) writes quaternion keys
+itself from the same keys.
 
 Blender versions: 4.2/4.3 store F-curves on the action itself (legacy API). 4.4 introduced
 slotted actions (slot -> layer -> keyframe strip -> channelbag -> F-curves) and 5.0 removed the
@@ -38,6 +52,8 @@ import bpy
 import numpy as np
 
 ROTATION_PATH = 'pose.bones["{}"].rotation_quaternion'
+AXIS_ANGLE_PATH = 'pose.bones["{}"].rotation_axis_angle'
+ROTATIONS = ("AXIS_ANGLE", "QUATERNION")
 SLOTTED_ACTIONS_VERSION = (4, 4, 0)
 
 
@@ -146,15 +162,45 @@ def hemisphere_continuous(quats: np.ndarray) -> np.ndarray:
     return quats * signs[..., None]
 
 
-def _key_coordinates(frames: np.ndarray, quats: np.ndarray) -> np.ndarray:
-    """(B, 4, K*2) float32: per bone and quaternion component, the flat (frame, value) pairs
+def sway_axes_and_angles(quats: np.ndarray, axes=None, tolerance: float = 1e-6):
+    """(B, 3) unit rotation axes and (B, K) angles (radians) of rotations about one fixed axis
+    per bone, from (B, K, 4) quaternions (w, x, y, z).
+
+    ``axes`` (B, 3), when given, are the axes (the builder passes up x wind in each bone's
+    rest space, so a bone that never moves still has the sway axis); otherwise each bone's
+    axis is taken from its largest rotation, and a bone that never moves gets +X. The angle
+    is 2 atan2(v . axis, w), unwrapped along the keys so that a sign-flipped key (the same
+    rotation) does not swing the bone through a full turn. Raises ValueError when a bone's
+    keys do not turn about one axis."""
+    w, v = quats[..., 0], quats[..., 1:]
+    if axes is None:
+        norms = np.linalg.norm(v, axis=-1)                       # (B, K)
+        biggest = v[np.arange(len(v)), np.argmax(norms, axis=1)]  # (B, 3)
+        size = np.linalg.norm(biggest, axis=-1, keepdims=True)
+        axes = np.where(size > 1e-12, biggest / np.where(size > 0, size, 1.0),
+                        np.array([1.0, 0.0, 0.0]))
+    else:
+        axes = np.asarray(axes, dtype=np.float64)
+        axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+        if axes.shape != (len(quats), 3):
+            raise ValueError(f"axes must have shape {(len(quats), 3)}, got {axes.shape}")
+    along = np.einsum("bki,bi->bk", v, axes)
+    off = v - along[..., None] * axes[:, None, :]
+    if quats.size and float(np.abs(off).max()) > tolerance:
+        raise ValueError("the keys of a bone do not turn about one fixed axis; "
+                         "use rotation='QUATERNION'")
+    return axes, np.unwrap(2.0 * np.arctan2(along, w), axis=1)
+
+
+def _key_coordinates(frames: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(B, C, K*2) float32: per bone and channel, the flat (frame, value) pairs
     ``keyframe_points.foreach_set("co", ...)`` wants (float32 matches the C layout, so the
-    set is a copy rather than a per-item conversion)."""
-    B, K = quats.shape[:2]
-    co = np.empty((B, 4, K, 2), dtype=np.float32)
+    set is a copy rather than a per-item conversion). ``values`` is (B, K, C)."""
+    B, K, C = values.shape
+    co = np.empty((B, C, K, 2), dtype=np.float32)
     co[..., 0] = frames
-    co[..., 1] = quats.transpose(0, 2, 1)
-    return co.reshape(B, 4, K * 2)
+    co[..., 1] = values.transpose(0, 2, 1)
+    return co.reshape(B, C, K * 2)
 
 
 def _enum_value(struct, prop: str, identifier: str) -> int:
@@ -198,16 +244,18 @@ def _clear_legacy(action) -> None:
         action.groups.remove(group)
 
 
-def _legacy_curve_factory(action, ob, group_curves):
-    """4.2/4.3: F-curves live on the action; ``action_group`` files them under the bone."""
+def _legacy_curve_factory(action, ob, group_curves, channels):
+    """4.2/4.3: F-curves live on the action; ``action_group`` files them under the bone.
+    ``channels``: (path template, indices) of the curves each bone gets."""
     _clear_legacy(action)
     action.id_root = 'OBJECT'
+    template, indices = channels
 
     def new_curves(bone_name):
-        path = ROTATION_PATH.format(bone_name)
+        path = template.format(bone_name)
         if not group_curves:
-            return [action.fcurves.new(path, index=i) for i in range(4)]
-        return [action.fcurves.new(path, index=i, action_group=bone_name) for i in range(4)]
+            return [action.fcurves.new(path, index=i) for i in indices]
+        return [action.fcurves.new(path, index=i, action_group=bone_name) for i in indices]
 
     return new_curves, None
 
@@ -227,20 +275,21 @@ def _reset_slotted(action, ob):
     return slot
 
 
-def _slotted_curve_factory(action, ob, group_curves):
+def _slotted_curve_factory(action, ob, group_curves, channels):
     """4.4+: F-curves live in the channelbag of the object's slot on a keyframe strip."""
     slot = _reset_slotted(action, ob)
     strip = action.layers.new("Layer").strips.new(type='KEYFRAME')
     bag = strip.channelbag(slot, ensure=True)
+    template, indices = channels
 
     def new_curves(bone_name):
+        path = template.format(bone_name)
         if not group_curves:
-            return [bag.fcurves.new(ROTATION_PATH.format(bone_name), index=i) for i in range(4)]
+            return [bag.fcurves.new(path, index=i) for i in indices]
         # groups.new + FCurve.group works from 4.4 on; fcurves.new(group_name=) only from 5.0.
         # It costs the same on 5.0, and one path for all slotted versions is one path tested.
         group = bag.groups.new(bone_name)
-        path = ROTATION_PATH.format(bone_name)
-        curves = [bag.fcurves.new(path, index=i) for i in range(4)]
+        curves = [bag.fcurves.new(path, index=i) for i in indices]
         for fcurve in curves:
             fcurve.group = group
         return curves
@@ -269,26 +318,40 @@ def _set_loop_range(action, frame_first: float, frame_last: float) -> None:
 
 def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
                       frame_start=1, name="Tree_Wind", action=None,
-                      interpolation='BEZIER', group_curves=True) -> bpy.types.Action:
+                      interpolation='BEZIER', group_curves=True, rotation='QUATERNION',
+                      axes=None) -> bpy.types.Action:
     """Write looping rotation keys for ``bone_names`` into an action on ``arm_obj``.
 
     ``times_seconds`` (K,) run 0..period; ``quaternions`` (B, K, 4) are (w, x, y, z) pose-bone
     rotations, the last key equal to the first. Keys land at ``frame_start + t * fps``.
 
+    ``rotation`` picks the layout (see the module docstring): ``'QUATERNION'``, four curves
+    per bone, or ``'AXIS_ANGLE'``, one angle curve per bone about a constant axis (the
+    rotations of each bone must turn about one axis; ``axes`` (B, 3) may name it, see
+    :func:`sway_axes_and_angles`). The named pose bones are switched to that rotation mode.
+
     With ``action`` given, that action is emptied and refilled (it keeps its name and any
     references to it); otherwise a new action called ``name`` is made. ``interpolation`` is a
     Keyframe interpolation identifier: BEZIER (auto-clamped, cyclic handles: a smooth sway,
     seamless at the loop point) or LINEAR (straight segments between keys, as sampled).
-    The named pose bones are switched to quaternion rotation. Returns the action."""
+    Returns the action."""
+    if rotation not in ROTATIONS:
+        raise ValueError(f"rotation must be one of {ROTATIONS}, got {rotation!r}")
     times, quats = _checked_arrays(bone_names, times_seconds, quaternions, fps)
     pose_bones = _pose_bones(arm_obj, bone_names)
     frames = key_frames(times, fps, frame_start)
-    co = _key_coordinates(frames, hemisphere_continuous(quats))
+    if rotation == 'AXIS_ANGLE':
+        bone_axes, angles = sway_axes_and_angles(quats, axes)
+        co = _key_coordinates(frames, angles[..., None])
+        channels = (AXIS_ANGLE_PATH, (0,))
+    else:
+        co = _key_coordinates(frames, hemisphere_continuous(quats))
+        channels = (ROTATION_PATH, (0, 1, 2, 3))
 
     if action is None:
         action = bpy.data.actions.new(name)
     factory = _slotted_curve_factory if uses_slotted_actions() else _legacy_curve_factory
-    new_curves, slot = factory(action, arm_obj, group_curves)
+    new_curves, slot = factory(action, arm_obj, group_curves, channels)
 
     # All curves first, keys second: creating a curve scans every existing one, and with
     # key arrays allocated in between, those scans miss the cache (4.2: 2.3x slower at
@@ -299,8 +362,11 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
         for i, fcurve in enumerate(bone_curves):
             keys.fill(fcurve, co[b, i])
 
-    for pose_bone in pose_bones:
-        pose_bone.rotation_mode = 'QUATERNION'
+    for b, pose_bone in enumerate(pose_bones):
+        pose_bone.rotation_mode = rotation
+        if rotation == 'AXIS_ANGLE':
+            # The axis is the bone's own (not animated); the angle curve overrides [0].
+            pose_bone.rotation_axis_angle = (float(angles[b, 0]), *bone_axes[b].tolist())
     _set_loop_range(action, float(frames[0]), float(frames[-1]))
     _assign(arm_obj, action, slot)
     return action

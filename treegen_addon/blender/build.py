@@ -14,6 +14,7 @@ import time
 import bpy
 
 from ..core import build_tree
+from ..core.wind import rest_space_axes
 from ..core.params import TreeGrowthProperties
 from . import animation, armature, materials, mesh
 from .properties import params_into
@@ -24,6 +25,9 @@ WIND_KEY = "treegen_wind"   # custom property on our wind action
 # Channel groups per bone make Blender's (quadratic) F-curve creation 2-3.5x dearer; above
 # this many bones the wind curves are left ungrouped (W-large: 1.8 s -> about 0.5 s).
 GROUPED_BONES_LIMIT = 500
+# The wind's layout: one angle curve per bone about the bone's constant sway axis (a quarter
+# of the quaternion layout's curves; see blender/animation.py).
+WIND_ROTATION = 'AXIS_ANGLE'
 
 
 class Ledger:
@@ -202,7 +206,8 @@ def _write_wind(context, arm_ob, model, ledger):
     action = animation.write_wind_action(
         arm_ob, model.bones.names, model.wind.times, model.wind.quaternions, fps=fps,
         frame_start=scene.frame_start, name="Tree_Wind", action=ours,
-        group_curves=len(model.bones) <= GROUPED_BONES_LIMIT)
+        group_curves=len(model.bones) <= GROUPED_BONES_LIMIT, rotation=WIND_ROTATION,
+        axes=rest_space_axes(model.bones, model.wind.axis))
     if ours is None:
         ledger.add(action)
         action[WIND_KEY] = True

@@ -43,11 +43,18 @@ def sway_half_angle_cos_sin(iteration: np.ndarray, p: TreeGrowthProperties):
     return table[0][inverse.reshape(-1)], table[1][inverse.reshape(-1)]
 
 
+def rest_space_axes(bones: Skeleton, axis) -> np.ndarray:
+    """(B, 3) the tree-space ``axis`` in each bone's rest space (unit vectors): the axis
+    every key of a bone turns about."""
+    # The bone's rest rotation maps bone space to tree space; its transpose maps back.
+    local_axis = np.einsum("bji,j->bi", bones.matrix[:, :3, :3], np.asarray(axis, np.float64))
+    local_axis /= np.linalg.norm(local_axis, axis=1, keepdims=True)
+    return local_axis
+
+
 def build_wind(bones: Skeleton, p: TreeGrowthProperties) -> WindKeys:
     axis = sway_axis(p.wind_direction)
-    # The bone's rest rotation maps bone space to tree space; its transpose maps back.
-    local_axis = np.einsum("bji,j->bi", bones.matrix[:, :3, :3], axis)
-    local_axis /= np.linalg.norm(local_axis, axis=1, keepdims=True)
+    local_axis = rest_space_axes(bones, axis)
     cos, sin = sway_half_angle_cos_sin(bones.iteration, p)
     quats = np.empty(cos.shape + (4,))
     quats[..., 0] = cos
