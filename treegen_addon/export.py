@@ -254,9 +254,43 @@ def _gltf_embedded_allowed():
 
 
 def write_gltf(path: Path, fmt: str, arm_ob) -> None:
+    """The tree as glTF. A rig with TreeGen's axis-angle wind (one angle curve per bone,
+    nothing else animated) is exported without animation and gets its clip from
+    ``gltf_clip`` - quaternion keys at TreeGen's key times; Blender's exporter would sample
+    axis-angle bones every frame. Anything else (a rig the user keyed further, for
+    instance) goes through Blender's exporter with animation, sampled every frame when a
+    pose bone is not in quaternion mode: unsampled, the exporter turns an angle-only
+    axis-angle curve into wrong rotations (measured: 0.5 off)."""
+    from .blender import animation
+    from . import gltf_clip
+    keys = animation.read_angle_keys(arm_ob) if not _other_animation(arm_ob) else None
+    options = gltf_options(fmt)
+    if keys is not None:
+        options["export_animations"] = False
+    elif any(b.rotation_mode != 'QUATERNION' for b in arm_ob.pose.bones):
+        options["export_force_sampling"] = True
     with _renamed(_wind_action(arm_ob), GLTF_ANIMATION_NAME), _gltf_embedded_allowed():
-        result = bpy.ops.export_scene.gltf(filepath=str(path), **gltf_options(fmt))
+        result = bpy.ops.export_scene.gltf(filepath=str(path), **options)
     _check(result, "glTF exporter")
+    if keys is not None:
+        render = bpy.context.scene.render
+        gltf_clip.add_wind_clip(path, fmt, keys, render.fps / render.fps_base,
+                                GLTF_ANIMATION_NAME)
+
+
+def _other_animation(arm_ob) -> bool:
+    """Whether anything but ``arm_ob`` carries animation (an action, NLA tracks or
+    drivers) that the exporter would write."""
+    for collection in (bpy.data.objects, bpy.data.meshes, bpy.data.armatures,
+                       bpy.data.materials, bpy.data.shape_keys, bpy.data.node_groups,
+                       bpy.data.cameras, bpy.data.lights, bpy.data.worlds):
+        for block in collection:
+            adt = getattr(block, "animation_data", None)
+            if block == arm_ob or adt is None:
+                continue
+            if adt.action is not None or len(adt.nla_tracks) or len(adt.drivers):
+                return True
+    return False
 
 
 @contextlib.contextmanager

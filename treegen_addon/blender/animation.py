@@ -370,3 +370,97 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
     _set_loop_range(action, float(frames[0]), float(frames[-1]))
     _assign(arm_obj, action, slot)
     return action
+
+
+# --- Reading the angle layout back (the command line's glTF writer) -------------------------
+
+class AngleKeys:
+    """The keys of an axis-angle wind action as Blender plays them, per bone: ``bones`` (B,)
+    names, ``frames`` (K,) key frames (the same for every bone), ``axes`` (B, 3) the pose
+    bones' constant axes, ``angles`` (B, K) radians, ``slope_in`` / ``slope_out`` (B, K) the
+    angle's slope (radians per frame) arriving at and leaving each key, from the Bezier
+    handles (LINEAR: the neighbouring chords), and ``interpolation`` ('BEZIER' or
+    'LINEAR')."""
+
+    def __init__(self, bones, frames, axes, angles, slope_in, slope_out, interpolation):
+        self.bones, self.frames, self.axes = bones, frames, axes
+        self.angles, self.slope_in, self.slope_out = angles, slope_in, slope_out
+        self.interpolation = interpolation
+
+
+def _curve_array(points, prop: str, count: int) -> np.ndarray:
+    out = np.empty(2 * count, np.float32)
+    points.foreach_get(prop, out)
+    return out.reshape(count, 2).astype(np.float64)
+
+
+def read_angle_keys(arm_ob):
+    """The active action's keys when it is exactly the axis-angle layout
+    :func:`write_wind_action` writes (one ``rotation_axis_angle[0]`` curve per bone, pose
+    bones in AXIS_ANGLE mode, the same key frames on every curve, one interpolation, at most
+    a CYCLES modifier, the action's frame range from the first to the last key, no NLA
+    tracks and no drivers); else None - a rig the user changed, for instance by keying
+    other channels on top."""
+    adt = arm_ob.animation_data
+    action = adt.action if adt is not None else None
+    if action is None or len(adt.nla_tracks) or len(adt.drivers):
+        return None
+    prefix, suffix = 'pose.bones["', '"].rotation_axis_angle'
+    pose_bones = arm_ob.pose.bones
+    names, rows = [], []
+    modes = {_enum_value(bpy.types.Keyframe, "interpolation", m): m
+             for m in ('BEZIER', 'LINEAR')}
+    frames = kinds = None
+    for fcurve in action_fcurves(action, arm_ob):
+        path = fcurve.data_path
+        if (fcurve.array_index != 0 or not path.startswith(prefix)
+                or not path.endswith(suffix) or fcurve.mute):
+            return None
+        name = path[len(prefix):-len(suffix)]
+        bone = pose_bones.get(name)
+        if bone is None or bone.rotation_mode != 'AXIS_ANGLE':
+            return None
+        if any(m.type != 'CYCLES' or m.mute for m in fcurve.modifiers) or len(fcurve.modifiers) > 1:
+            return None
+        points = fcurve.keyframe_points
+        count = len(points)
+        co = _curve_array(points, "co", count)
+        interp = np.empty(count, np.uint8)
+        points.foreach_get("interpolation", interp)
+        if frames is None:
+            frames, kinds = co[:, 0], set(interp[:-1].tolist()) if count > 1 else set()
+            if count < 2 or len(kinds) != 1 or not kinds <= set(modes):
+                return None
+        elif (count != len(frames) or not np.array_equal(co[:, 0], frames)
+              or set(interp[:-1].tolist()) != kinds):
+            return None
+        names.append(name)
+        rows.append((co[:, 1], _curve_array(points, "handle_left", count),
+                     _curve_array(points, "handle_right", count)))
+    if not names or len(set(names)) != len(names):
+        return None
+    if action.use_frame_range and not (
+            math.isclose(action.frame_start, frames[0], abs_tol=1e-3)
+            and math.isclose(action.frame_end, frames[-1], abs_tol=1e-3)):
+        return None
+    interpolation = modes[next(iter(kinds))]
+    angles = np.array([r[0] for r in rows])
+    if interpolation == 'BEZIER':
+        left = np.array([r[1] for r in rows])
+        right = np.array([r[2] for r in rows])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope_in = (angles - left[..., 1]) / (frames - left[..., 0])
+            slope_out = (right[..., 1] - angles) / (right[..., 0] - frames)
+        slope_in, slope_out = np.nan_to_num(slope_in), np.nan_to_num(slope_out)
+    else:
+        chord = np.diff(angles, axis=1) / np.diff(frames)
+        slope_in = np.concatenate([chord[:, :1], chord], axis=1)
+        slope_out = np.concatenate([chord, chord[:, -1:]], axis=1)
+    axis_angle = np.empty(4 * len(pose_bones), np.float32)
+    pose_bones.foreach_get("rotation_axis_angle", axis_angle)
+    index = {b.name: i for i, b in enumerate(pose_bones)}
+    axes = axis_angle.reshape(-1, 4)[[index[n] for n in names], 1:].astype(np.float64)
+    norms = np.linalg.norm(axes, axis=1, keepdims=True)
+    if not np.all(norms > 0):
+        return None
+    return AngleKeys(names, frames, axes / norms, angles, slope_in, slope_out, interpolation)

@@ -1,0 +1,180 @@
+"""The wind clip of a glTF file, written by TreeGen from the rig's angle keys.
+
+The tree's pose bones turn about one constant axis each, and one F-curve per bone keys the
+angle (``blender/animation.py``). Blender's glTF exporter samples such bones every frame,
+so the command line exports the tree without animation and adds the clip here: one
+rotation channel per bone, TreeGen's own keys (the same key times), as quaternions -
+``CUBICSPLINE`` for Bezier curves, with the tangents the angle's Bezier handles give, or
+``LINEAR`` (which glTF plays as slerp: exactly Blender's linear angle about a fixed axis).
+
+Frames: a joint node's animated rotation is its rest rotation (the exporter's ``rotation``:
+the bone's rest pose relative to its parent; for a root bone with the armature's transform
+and the Z-up to Y-up turn in front) times the pose bone's own rotation, which is in the
+bone's rest space - a bone's frame is the same in Blender and glTF, only the root carries
+the axis change. The first key's in-tangent and the last key's out-tangent are zero (never
+used inside the loop), as Blender's exporter writes them. The last key equals the first (the same angle), so the loop closes exactly.
+
+Nothing here needs Blender: the file is read, extended and written back with json and numpy
+(GLB: the JSON chunk and the BIN chunk; embedded .gltf: the data-URI buffer), in the layout
+Blender's exporter uses (compact JSON for GLB, tab-indented for .gltf, key order kept), so
+the same tree gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+
+FLOAT = 5126
+DATA_URI = "data:application/octet-stream;base64,"
+# Blender's exporter writes the top-level properties in this order.
+ORDER = ("asset", "extensionsUsed", "extensionsRequired", "extensions", "extras", "scene",
+         "scenes", "nodes", "cameras", "animations", "materials", "meshes", "textures",
+         "images", "skins", "accessors", "bufferViews", "samplers", "buffers")
+
+
+# --- quaternions (w, x, y, z) -----------------------------------------------------------------
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def clip_samples(rest_xyzw: np.ndarray, axes: np.ndarray, angles: np.ndarray,
+                 slope_in: np.ndarray, slope_out: np.ndarray):
+    """Per bone and key: glTF rotations (x, y, z, w) and their time derivatives arriving
+    and leaving (per unit of the slopes' time). ``rest_xyzw`` (B, 4) node rest rotations,
+    ``axes`` (B, 3) bone-space axes, ``angles`` / slopes (B, K)."""
+    rest = np.asarray(rest_xyzw, np.float64)[:, None, [3, 0, 1, 2]]          # (B, 1, 4) wxyz
+    axis = np.asarray(axes, np.float64)[:, None, :]                           # (B, 1, 3)
+    half = angles / 2.0
+    c, s = np.cos(half)[..., None], np.sin(half)[..., None]
+    pose = np.concatenate([c, axis * s], axis=-1)                             # (B, K, 4)
+    d_pose = np.concatenate([-s / 2.0, axis * (c / 2.0)], axis=-1)            # d/d angle
+    value = _qmul(rest, pose)
+    d_value = _qmul(rest, d_pose)
+    wxyz_to_xyzw = [1, 2, 3, 0]
+    return (value[..., wxyz_to_xyzw], (d_value * slope_in[..., None])[..., wxyz_to_xyzw],
+            (d_value * slope_out[..., None])[..., wxyz_to_xyzw])
+
+
+# --- the file ---------------------------------------------------------------------------------
+
+def _read(path: Path, fmt: str):
+    data = path.read_bytes()
+    if fmt == "glb":
+        magic, _version, length = struct.unpack_from("<4sII", data, 0)
+        if magic != b"glTF" or length != len(data):
+            raise ValueError(f"{path} is not a GLB file")
+        size, kind = struct.unpack_from("<I4s", data, 12)
+        doc = json.loads(data[20:20 + size])
+        offset = 20 + size
+        binary = b""
+        if offset < length:
+            bin_size, bin_kind = struct.unpack_from("<I4s", data, offset)
+            if bin_kind != b"BIN\0":
+                raise ValueError(f"{path}: no BIN chunk after the JSON chunk")
+            binary = data[offset + 8:offset + 8 + bin_size]
+        binary = binary[:doc["buffers"][0]["byteLength"]] if doc.get("buffers") else binary
+        return doc, bytearray(binary)
+    doc = json.loads(data.decode("utf8"))
+    uri = doc["buffers"][0]["uri"]
+    if not uri.startswith("data:"):
+        raise ValueError(f"{path}: the buffer is not embedded")
+    return doc, bytearray(base64.b64decode(uri.split(",", 1)[1]))
+
+
+def _write(path: Path, fmt: str, doc: dict, binary: bytes) -> None:
+    if fmt == "glb":
+        text = json.dumps(doc, separators=(",", ":"), allow_nan=False).encode()
+        text += b" " * ((4 - len(text) % 4) % 4)
+        binary = bytes(binary) + b"\0" * ((4 - len(binary) % 4) % 4)
+        length = 12 + 8 + len(text) + 8 + len(binary)
+        path.write_bytes(b"".join([
+            struct.pack("<4sII", b"glTF", 2, length),
+            struct.pack("<I4s", len(text), b"JSON"), text,
+            struct.pack("<I4s", len(binary), b"BIN\0"), binary]))
+        return
+    doc["buffers"][0]["uri"] = DATA_URI + base64.b64encode(bytes(binary)).decode("ascii")
+    text = json.dumps(doc, indent="\t", separators=(",", ":"), allow_nan=False)
+    path.write_text(text + "\n", encoding="utf8", newline="\n")
+
+
+def _append(doc: dict, binary: bytearray, array: np.ndarray) -> int:
+    """A buffer view over ``array`` (float32, little-endian) at the end of buffer 0."""
+    binary.extend(b"\0" * ((4 - len(binary) % 4) % 4))
+    data = np.ascontiguousarray(array, "<f4").tobytes()
+    views = doc.setdefault("bufferViews", [])
+    views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data)})
+    binary.extend(data)
+    return len(views) - 1
+
+
+def _accessor(doc: dict, view: int, offset: int, count: int, kind: str, **extra) -> int:
+    accessors = doc.setdefault("accessors", [])
+    accessor = {"bufferView": view, "componentType": FLOAT, "count": count, "type": kind}
+    if offset:
+        accessor["byteOffset"] = offset
+    accessor.update(extra)
+    accessors.append(accessor)
+    return len(accessors) - 1
+
+
+def joint_nodes(doc: dict) -> dict:
+    """Bone name -> node index, over every skin's joints."""
+    nodes = doc.get("nodes", [])
+    return {nodes[j]["name"]: j for skin in doc.get("skins", []) for j in skin["joints"]}
+
+
+def add_wind_clip(path: Path, fmt: str, keys, fps: float, name: str = "Wind") -> None:
+    """Add the clip of ``keys`` (``blender.animation.AngleKeys``) to the glTF file at
+    ``path`` (``fmt`` 'glb' or 'gltf'), played at ``fps`` frames per second from t = 0 at
+    the first key."""
+    path = Path(path)
+    doc, binary = _read(path, fmt)
+    nodes = doc["nodes"]
+    index = joint_nodes(doc)
+    missing = [b for b in keys.bones if b not in index]
+    if missing:
+        raise ValueError(f"{path}: no joint nodes for bones {missing[:5]}")
+    targets = [index[b] for b in keys.bones]
+    rest = np.array([nodes[n].get("rotation", [0.0, 0.0, 0.0, 1.0]) for n in targets])
+    per_second = float(fps)
+    value, tan_in, tan_out = clip_samples(rest, keys.axes, keys.angles,
+                                          keys.slope_in * per_second,
+                                          keys.slope_out * per_second)
+    times = (keys.frames - keys.frames[0]) / per_second
+    B, K = keys.angles.shape
+    if keys.interpolation == 'BEZIER':
+        tan_in[:, 0] = 0.0
+        tan_out[:, -1] = 0.0
+        out = np.stack([tan_in, value, tan_out], axis=2).reshape(B, 3 * K, 4)
+        interpolation = "CUBICSPLINE"
+    else:
+        out = value
+        interpolation = "LINEAR"
+    times32 = times.astype(np.float32)
+    time_view = _append(doc, binary, times32)
+    time_acc = _accessor(doc, time_view, 0, K, "SCALAR", min=[float(times32[0])],
+                         max=[float(times32[-1])])
+    out_view = _append(doc, binary, out)
+    stride = out.shape[1] * 16
+    samplers, channels = [], []
+    for b, node in enumerate(targets):
+        acc = _accessor(doc, out_view, b * stride, out.shape[1], "VEC4")
+        samplers.append({"input": time_acc, "interpolation": interpolation, "output": acc})
+        channels.append({"sampler": b, "target": {"node": node, "path": "rotation"}})
+    doc.setdefault("animations", []).append(
+        {"channels": channels, "name": name, "samplers": samplers})
+    doc["buffers"][0]["byteLength"] = len(binary)
+    rank = {key: i for i, key in enumerate(ORDER)}
+    doc = dict(sorted(doc.items(), key=lambda item: rank.get(item[0], len(ORDER))))
+    _write(path, fmt, doc, binary)
