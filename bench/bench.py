@@ -6,7 +6,7 @@ Run with a bpy venv's python from the repository root (``make bench``, ``make be
     python bench/bench.py                  # W-default (seeds 1-20), W-large and W-shape (1-5)
     python bench/bench.py --huge           # W-huge only (seed 1); merges into out/bench.json
     python bench/bench.py --quick          # W-default, 2 seeds (the smoke test)
-    python bench/bench.py --profile W-large  # cProfile of one operator call, top functions
+    python bench/bench.py --profile W-large  # cProfile of one operator call and its glb export
 
 Per sample (one seed = one sample) it measures:
 
@@ -30,7 +30,8 @@ Per sample (one seed = one sample) it measures:
   runs) plus reading the deformed positions through ``evaluated_get().to_mesh()``
   (``wind_frame_read``); the run checks the positions really differ between the frames;
 * ``export_glb``: the .glb with the wind animation, written by the CLI's own writer
-  (``treegen_addon.export.write_gltf``, the options ``treegen generate`` uses); every seed
+  (``treegen_addon.export.write_gltf``, the options ``treegen generate`` uses: Blender's
+  exporter without animation, then the clip from ``treegen_addon.gltf_clip``); every seed
   of W-default, and for W-large only the seed whose tree has the median node count (its
   export takes seconds);
 * Blender's floor for the same counts, with none of our logic: ``floor_mesh`` (vertices.add,
@@ -38,7 +39,10 @@ Per sample (one seed = one sample) it measures:
   edit_bones.new per bone, head/tail foreach_set), ``floor_vgroups`` (vertex_groups.new per
   bone), ``floor_weights`` (vertex-only mesh through a bmesh deform layer), ``floor_keys``
   (4 fcurves.new per bone, then keyframe_points.add + foreach_set co on each; slotted
-  channelbag on 4.4+) and ``floor_total``. The floor runs first, in a clean scene.
+  channelbag on 4.4+) and ``floor_total``: the quaternion layout's floor. The route the
+  builder takes, one axis-angle angle curve per bone, has its own floor: ``floor_keys_angle``
+  (1 fcurves.new per bone, then the same keys) and ``floor_total_angle`` (``floor_total``
+  with ``floor_keys_angle`` for ``floor_keys``). The floor runs first, in a clean scene.
 
 ``out/bench.json`` is a list with one object per workload::
 
@@ -49,6 +53,7 @@ Per sample (one seed = one sample) it measures:
      "stages": {"<stage>": {"median", "min", "max", "q1", "q3", "n",
                             "per_node_median"}, ...}                       (seconds),
      "ratio_over_floor": {"median", "min", "max", "n"}        (op_total / floor_total),
+     "ratio_over_angle_floor": {...}                    (op_total / floor_total_angle),
      "blender_ratio_over_floor": {...}           ((op_total - op_core) / floor_total),
      "targets": [{"name", "limit", "value", "met"}, ...],
      "scaling_vs": {...} (W-huge only: per-node cost over W-large's, per stage)}
@@ -111,10 +116,12 @@ COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
 # Targets on bpy 5.0.1, 2 cores: (workload, name, stage or "ratio", limit).
 TARGETS = [
     ("W-default", "operator median <= 20 ms", "op_total", 0.020),
-    ("W-large", "operator median <= 1.0 s", "op_total", 1.0),
+    ("W-large", "operator median <= 0.8 s", "op_total", 0.8),
     ("W-large", "core median <= 0.3 s", "core_total", 0.3),
     ("W-large", "one wind frame median <= 25 ms", "wind_frame", 0.025),
+    ("W-large", "glb export median <= 3 s", "export_glb", 3.0),
     ("W-large", "operator within 1.5x of the floor", "ratio", 1.5),
+    ("W-large", "operator within 1.5x of the axis-angle floor", "ratio_angle", 1.5),
 ]
 OP_STAGES = ("op_core", "op_armature", "op_mesh", "op_materials", "op_action", "op_modifier")
 WIND_ALTERNATIONS = 6
@@ -451,12 +458,12 @@ def floor_weights(n_verts: int, n_bones: int) -> tuple[float, float]:
     return t1 - t0, t2 - t1
 
 
-def floor_keys(n_bones: int, n_keys: int) -> float:
+def floor_keys(n_bones: int, n_keys: int, path="rotation_quaternion", indices=range(4)) -> float:
     co = np.empty((n_keys, 2), np.float32)
     co[:, 0] = np.arange(n_keys, dtype=np.float32) * 12 + 1
     co[:, 1] = np.linspace(0.0, 1.0, n_keys, dtype=np.float32)
     co = co.ravel()
-    paths = [f'pose.bones["Branch_{i}"].rotation_quaternion' for i in range(n_bones)]
+    paths = [f'pose.bones["Branch_{i}"].{path}' for i in range(n_bones)]
     action = bpy.data.actions.new("floor_keys")
     t0 = perf()
     if bpy.app.version >= (4, 4, 0):
@@ -467,7 +474,7 @@ def floor_keys(n_bones: int, n_keys: int) -> float:
         curves = action.fcurves
     # All curves first, then the keys: measured cheaper than filling each curve as it is made
     # (bench/api_scaling.py: 4.2 up to 5x, 5.0 about 1.4x at 16,000 curves).
-    made = [curves.new(path, index=i) for path in paths for i in range(4)]
+    made = [curves.new(path, index=i) for path in paths for i in indices]
     for fcurve in made:
         points = fcurve.keyframe_points
         points.add(n_keys)
@@ -485,6 +492,9 @@ def run_floor(model, counts) -> dict:
     t["floor_vgroups"], t["floor_weights"] = floor_weights(arrays.vertex_count, n_bones)
     t["floor_keys"] = floor_keys(n_bones, n_keys) if n_keys else 0.0
     t["floor_total"] = sum(t.values())
+    # The axis-angle route: one angle curve per bone (the axis is a pose-bone property).
+    t["floor_keys_angle"] = floor_keys(n_bones, n_keys, "rotation_axis_angle", (0,)) if n_keys else 0.0
+    t["floor_total_angle"] = t["floor_total"] - t["floor_keys"] + t["floor_keys_angle"]
     return t
 
 
@@ -520,14 +530,15 @@ def run_sample(workload: str, seed: int, tmp: str, *, warm: bool, export: bool,
             times["op_warm_total"] = warm_t["op_total"]
             times["op_warm_materials"] = warm_t.get("op_materials", 0.0)
         times["ratio"] = times["op_total"] / times["floor_total"]
+        times["ratio_angle"] = times["op_total"] / times["floor_total_angle"]
         times["blender_ratio"] = ((times["op_total"] - times.get("op_core", 0.0))
                                   / times["floor_total"])
     del model
     msg = (f"  {workload} seed {seed}: nodes {counts['nodes']}, bones {counts['bones']}, "
            f"verts {counts['vertices']}: core {times['core_total']:.3f} s")
     if not core_only:
-        msg += (f", op {times['op_total']:.3f} s, floor {times['floor_total']:.3f} s, "
-                f"ratio {times['ratio']:.2f}")
+        msg += (f", op {times['op_total']:.3f} s, floor {times['floor_total']:.3f} s "
+                f"(axis-angle {times['floor_total_angle']:.3f} s), ratio {times['ratio']:.2f}")
         if "export_glb" in times:
             msg += f", glb {times['export_glb']:.2f} s"
     log(msg)
@@ -564,7 +575,7 @@ def aggregate(workload: str, samples: list) -> dict:
     stage_names = []
     for s in samples:
         for k in s["times"]:
-            if k not in stage_names and k not in ("ratio", "blender_ratio"):
+            if k not in stage_names and k not in ("ratio", "blender_ratio", "ratio_angle"):
                 stage_names.append(k)
     stages = {}
     for name in stage_names:
@@ -589,6 +600,8 @@ def aggregate(workload: str, samples: list) -> dict:
                                     if "ratio" in s["times"]),
         "blender_ratio_over_floor": summary(s["times"]["blender_ratio"] for s in samples
                                             if "blender_ratio" in s["times"]),
+        "ratio_over_angle_floor": summary(s["times"]["ratio_angle"] for s in samples
+                                          if "ratio_angle" in s["times"]),
         "info": {k: v for s in samples for k, v in s["info"].items()},
     }
     out["targets"] = targets_for(out)
@@ -600,10 +613,11 @@ def targets_for(entry: dict) -> list:
     for workload, name, stage, limit in TARGETS:
         if workload != entry["workload"]:
             continue
-        if stage == "ratio":
-            if entry["ratio_over_floor"] is None:
+        if stage in ("ratio", "ratio_angle"):
+            key = "ratio_over_floor" if stage == "ratio" else "ratio_over_angle_floor"
+            if entry.get(key) is None:
                 continue
-            value = entry["ratio_over_floor"]["median"]
+            value = entry[key]["median"]
         elif stage in entry["stages"]:
             value = entry["stages"][stage]["median"]
         else:
@@ -633,6 +647,7 @@ TABLE_ORDER = [
     "op_warm_materials",
     "wind_frame_set", "wind_frame_read", "wind_frame", "export_glb",
     "floor_mesh", "floor_bones", "floor_vgroups", "floor_weights", "floor_keys", "floor_total",
+    "floor_keys_angle", "floor_total_angle",
 ]
 
 
@@ -667,6 +682,10 @@ def table(entry: dict, scale: dict | None = None) -> str:
         lines.append(f"operator / floor: median {r['median']:.2f}x (min {r['min']:.2f}, max "
                      f"{r['max']:.2f});  Blender part (operator - core) / floor: "
                      f"{b['median']:.2f}x")
+    a = entry.get("ratio_over_angle_floor")
+    if a is not None:
+        lines.append(f"operator / axis-angle floor: median {a['median']:.2f}x (min "
+                     f"{a['min']:.2f}, max {a['max']:.2f})")
     for t in entry["targets"]:
         value = f"{t['value']:.2f}x" if t["name"].endswith("floor") else fmt(t["value"]).strip()
         lines.append(f"target {t['name']}: {value} -> {'MET' if t['met'] else 'MISSED'}")
@@ -698,7 +717,19 @@ def profile(workload: str, seed: int, out_dir: Path, top: int = 30) -> str:
     prof.enable()
     bpy.ops.object.treegen_add(**operator_kwargs(params))
     prof.disable()
-    text = []
+    text = ["== operator"]
+    for key in ("tottime", "cumulative"):
+        buf = io.StringIO()
+        pstats.Stats(prof, stream=buf).sort_stats(key).print_stats(top)
+        text.append(buf.getvalue())
+    # The glb export of the same tree, as export_glb times it.
+    arm, _ = tree_objects()
+    prof = cProfile.Profile()
+    with tempfile.TemporaryDirectory() as tmp, quiet():
+        prof.enable()
+        export.write_gltf(Path(tmp) / "tree.glb", "glb", arm)
+        prof.disable()
+    text.append("== glb export")
     for key in ("tottime", "cumulative"):
         buf = io.StringIO()
         pstats.Stats(prof, stream=buf).sort_stats(key).print_stats(top)
