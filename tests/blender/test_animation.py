@@ -282,3 +282,41 @@ def test_curves_can_be_left_ungrouped(rig):
     assert len(curves) == 4 * len(BONES)
     assert all(fc.group is None for fc in curves)
     assert action_groups(action, ob) == []
+
+
+@pytest.mark.parametrize("rotation", ["QUATERNION", "AXIS_ANGLE"])
+def test_keys_ignore_the_users_preferences_for_new_keys(rig, rotation):
+    """add() takes the preferred interpolation and handles; ours are set whatever they are."""
+    _, ob = rig
+    edit = bpy.context.preferences.edit
+    saved = edit.keyframe_new_interpolation_type, edit.keyframe_new_handle_type
+    edit.keyframe_new_interpolation_type, edit.keyframe_new_handle_type = 'CONSTANT', 'VECTOR'
+    try:
+        times, quats = sway(len(BONES))
+        action = write_wind_action(ob, BONES, times, quats, fps=FPS, rotation=rotation)
+    finally:
+        edit.keyframe_new_interpolation_type, edit.keyframe_new_handle_type = saved
+    for fc in action_fcurves(action, ob):
+        assert {k.interpolation for k in fc.keyframe_points} == {'BEZIER'}
+        assert {k.handle_left_type for k in fc.keyframe_points} == {'AUTO_CLAMPED'}
+        assert {k.handle_right_type for k in fc.keyframe_points} == {'AUTO_CLAMPED'}
+
+
+def test_axis_angle_layout_is_one_angle_curve_per_bone_posed_as_the_quaternions(rig):
+    scene, ob = rig
+    times, quats = sway(len(BONES))
+    action = write_wind_action(ob, BONES, times, quats, fps=FPS, rotation='AXIS_ANGLE')
+    curves = curve_map(action, ob)
+    assert set(curves) == {(f'pose.bones["{b}"].rotation_axis_angle', 0) for b in BONES}
+    for fc in curves.values():
+        assert [m.type for m in fc.modifiers] == ['CYCLES']
+        assert fc.group is not None and fc.group.name == fc.data_path.split('"')[1]
+    for b, bone in enumerate(BONES):
+        assert ob.pose.bones[bone].rotation_mode == 'AXIS_ANGLE'
+        co = keys_of(curves[(f'pose.bones["{bone}"].rotation_axis_angle', 0)])
+        np.testing.assert_allclose(co[:, 0], 1 + times * FPS, atol=1e-4)
+        for k in (0, 3, 5):
+            scene.frame_set(int(co[k, 0]), subframe=float(co[k, 0] % 1))
+            got = ob.pose.bones[bone].matrix_basis.to_quaternion()
+            assert got.rotation_difference(Quaternion(quats[b, k])).angle < 1e-5
+    assert animation.read_angle_keys(ob) is not None

@@ -212,6 +212,13 @@ class _KeyFill:
     """Per-curve constant arrays for the bulk keyframe fill, built once per write."""
 
     def __init__(self, key_count: int, interpolation: str):
+        self.count = key_count
+        # add() gives new keys the user's preferred interpolation and handle type; when those
+        # are what we want, setting them again is skipped (3 of 7 calls per curve: W-large
+        # 37 -> 27 ms of CPU for 3,593 curves).
+        edit = bpy.context.preferences.edit
+        self.preset = (edit.keyframe_new_interpolation_type == interpolation
+                       and edit.keyframe_new_handle_type == 'AUTO_CLAMPED')
         # Keyframe enums are C chars: uint8 matches, as in Blender's own FBX importer.
         self.interpolation = np.full(
             key_count, _enum_value(bpy.types.Keyframe, "interpolation", interpolation), np.uint8)
@@ -222,12 +229,13 @@ class _KeyFill:
     def fill(self, fcurve, co: np.ndarray) -> None:
         """Write one curve's keys and make it loop."""
         points = fcurve.keyframe_points
-        points.add(len(self.interpolation))
+        points.add(self.count)
         points.foreach_set("co", co)
-        points.foreach_set("interpolation", self.interpolation)
-        # Set explicitly: add() takes the user's preference for new keys, which may differ.
-        points.foreach_set("handle_left_type", self.handle)
-        points.foreach_set("handle_right_type", self.handle)
+        if not self.preset:
+            # add() took the user's preference for new keys, which differs from ours.
+            points.foreach_set("interpolation", self.interpolation)
+            points.foreach_set("handle_left_type", self.handle)
+            points.foreach_set("handle_right_type", self.handle)
         # With a CYCLES modifier as the first modifier, Blender computes the auto handles of
         # the first and last key from their neighbours across the seam, so the loop point is
         # as smooth as the rest; update() then sorts the keys and settles every handle.
