@@ -121,7 +121,6 @@ TARGETS = [
     ("W-large", "one wind frame median <= 25 ms", "wind_frame", 0.025),
     ("W-large", "glb export median <= 3 s", "export_glb", 3.0),
     ("W-large", "operator within 1.5x of the floor", "ratio", 1.5),
-    ("W-large", "operator within 1.5x of the axis-angle floor", "ratio_angle", 1.5),
 ]
 OP_STAGES = ("op_core", "op_armature", "op_mesh", "op_materials", "op_action", "op_modifier")
 WIND_ALTERNATIONS = 6

@@ -9,9 +9,12 @@ the blender/ build functions are called directly and only the PropertyGroup that
 
 Formats (``FORMATS``):
 
-* ``glb`` / ``gltf``: ``bpy.ops.export_scene.gltf`` - one skin, sampled rotation channels
-  over exactly the action's frame range (first and last samples equal: the loop closes),
-  the clip named ``Wind``; ``gltf`` is the embedded variant (one JSON file, data URIs).
+* ``glb`` / ``gltf``: ``bpy.ops.export_scene.gltf`` - one skin; TreeGen's axis-angle wind
+  is left out of that export and written by ``gltf_clip`` as one rotation channel per bone
+  at TreeGen's key times (first and last keys equal: the loop closes), the clip named
+  ``Wind``; a rig the user animated further goes through the exporter's own animation
+  export instead (see write_gltf). ``gltf`` is the embedded variant (one JSON file, data
+  URIs).
 * ``fbx``: ``bpy.ops.export_scene.fbx`` with the settings Unity and Unreal import as a
   skinned, animated mesh, textures embedded.
 * ``blend``: a copy of the scene with ``save_as_mainfile(copy=True)``.
@@ -75,13 +78,14 @@ GLTF_WANTED = {
     "export_def_bones": False, "export_leaf_bone": False,
     "export_armature_object_remove": True, "export_hierarchy_flatten_bones": False,
     "export_rest_position_armature": True,
-    # Animation: every action as its own clip (we have one, renamed to "Wind"), over the
-    # action's own frame range (use_frame_range: exactly one loop, first key to the closing
-    # key), not the scene's. No forced sampling: our keys go out as they are, Bezier as
-    # CUBICSPLINE (6x faster than sampling every frame, and smaller); the closing key equals
-    # the first, so the loop closes exactly. The keys start at frame 0 (reset_scene), since
-    # slide-to-zero only applies to sampled channels. Constant channels (the bones'
-    # translation and scale, the unmoving root) shrink to two keys.
+    # Animation (TreeGen's own axis-angle wind turns export_animations off and is written by
+    # gltf_clip instead, 3-4x faster than this path; these options are for other rigs):
+    # every action as its own clip (renamed to "Wind"), over the action's own frame range
+    # (use_frame_range: exactly one loop, first key to the closing key), not the scene's.
+    # No forced sampling for quaternion bones: keys go out as they are, Bezier as
+    # CUBICSPLINE; write_gltf forces it when a bone is in another rotation mode. The keys
+    # start at frame 0 (reset_scene), since slide-to-zero only applies to sampled channels.
+    # Constant channels (the bones' translation and scale) shrink to two keys.
     "export_animations": True, "export_animation_mode": 'ACTIONS',
     "export_frame_range": False, "export_frame_step": 1, "export_force_sampling": False,
     "export_sampling_interpolation_fallback": 'LINEAR',

@@ -200,15 +200,16 @@ def test_wind_clip_has_one_rotation_channel_per_bone(batch):
         assert times[0] == 0.0 and times[-1] == pytest.approx(WIND_PERIOD)
         if len(times) > 2:
             keyed += 1
-            # Our keys themselves, with the Bezier handles as cubic-spline tangents (no
-            # per-frame resampling): exactly the Blender curve, and 6x faster to export.
+            # Our keys themselves as quaternions, with tangents from the angle curve's Bezier
+            # handles (gltf_clip; no per-frame resampling). tests/blender/test_wind_rig.py
+            # compares the pose with Blender's at many times.
             assert sampler["interpolation"] == "CUBICSPLINE"
             assert len(times) == WIND_KEYS
             np.testing.assert_allclose(np.diff(times), WIND_PERIOD / (WIND_KEYS - 1),
                                        rtol=1e-5)
         else:
-            # A bone the wind does not move (the trunk's root: no sway at iteration 0) is
-            # reduced to a constant channel by the exporter's size optimisation.
+            # A constant channel (Blender's exporter shrinks one to two keys; gltf_clip keeps
+            # every key, so the trunk's root, which never moves, has them too).
             assert (values == values[0]).all()
     roots = [j for j in joints
              if not any(j in glb.json["nodes"][k].get("children", []) for k in joints)]
