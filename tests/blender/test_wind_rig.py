@@ -206,9 +206,10 @@ def test_a_sway_that_is_not_about_one_axis_is_refused(scene):
 
 # --- the command line's glTF writer --------------------------------------------------------
 
-@pytest.mark.parametrize("fmt", ["glb", "gltf"])
-def test_gltf_writer_poses_the_tree_as_blender_at_many_times(scene, tmp_path, fmt):
-    arm_ob, model = make_tree(scene)
+@pytest.mark.parametrize("fmt, trunks", [("glb", 1), ("gltf", 1), ("glb", 2)])
+def test_gltf_writer_poses_the_tree_as_blender_at_many_times(scene, tmp_path, fmt, trunks):
+    """Two trunks: two root bones, so the exporter keeps the armature node above them."""
+    arm_ob, model = make_tree(scene, initial_branch_count=trunks)
     doc, binary = write_cli_gltf(arm_ob, tmp_path / f"tree.{fmt}", fmt)
     first, last, fps = loop(arm_ob)
     period = (last - first) / fps
@@ -225,7 +226,9 @@ def test_gltf_writer_poses_the_tree_as_blender_at_many_times(scene, tmp_path, fm
     worst = largest_pose_difference(arm_ob, doc, binary, times, lambda t: first + t * fps)
     assert worst < POSE_TOLERANCE
     report = validate(tmp_path / f"tree.{fmt}")
-    assert (report["errors"], report["warnings"]) == (0, 0), report["messages"][:5]
+    assert report["errors"] == 0, report["messages"][:5]
+    assert {m["code"] for m in report["messages"] if m["severity"] <= 1} <= (
+        set() if trunks == 1 else {"NODE_SKINNED_MESH_NON_ROOT"})
 
 
 def test_gltf_writer_keys_are_the_keys_blender_exported_for_quaternion_curves(scene, tmp_path):
