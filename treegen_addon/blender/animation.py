@@ -11,8 +11,9 @@ animated channel per bone carries it. Two layouts (``rotation=``):
 
 Both key the same seed keys at the same frames with the same (auto-clamped Bezier or linear)
 interpolation; between keys they differ only by interpolating the angle rather than the
-quaternion components (measured on W-large seed 1, 4,642 bones, every frame and subframe of
-the loop: pose matrices within 1.0e-5). Curves are grouped under the bone's name as Blender's
+quaternion components (measured on W-large seed 1, 4,642 bones, every frame and a subframe
+of the loop: armature-space pose matrices differ by at most 1.0e-5, 7e-6 in the rotation
+part; a 19-iteration tree in the tests: below 1e-5). Curves are grouped under the bone's name as Blender's
 own keying does. Keys go in with ``keyframe_points.add`` + ``foreach_set``; each curve gets a
 CYCLES modifier so the sway loops forever, and the action is marked cyclic over one loop so
 exporters sample one period. Blender's glTF exporter samples axis-angle bones every frame
@@ -38,7 +39,9 @@ a 2-core machine that other jobs were loading (hence the spread), in seconds::
     2,000     8,000          0.6 - 1.4                  0.5 - 1.3
     8,000    32,000           78 - 135                   15 - 36
 
-So 40,000 bones (160,000 curves) would take minutes on 5.0 and far longer on 4.2. Skipping
+So 40,000 bones (160,000 curves) would take minutes on 5.0 and far longer on 4.2. The
+axis-angle layout asks for a quarter of the curves: W-large (3,593 bones) writes its action
+in 0.09-0.16 s instead of 0.7 s. Skipping
 the per-bone groups (``group_curves=False``) makes creation about 3.5x cheaper on 5.0 and 2x
 on 4.2, though still not linear; the tree builder groups small rigs only (see
 ``blender/build.py``), where the groups keep the Graph Editor navigable at no real cost.
