@@ -9,9 +9,12 @@ the blender/ build functions are called directly and only the PropertyGroup that
 
 Formats (``FORMATS``):
 
-* ``glb`` / ``gltf``: ``bpy.ops.export_scene.gltf`` - one skin, sampled rotation channels
-  over exactly the action's frame range (first and last samples equal: the loop closes),
-  the clip named ``Wind``; ``gltf`` is the embedded variant (one JSON file, data URIs).
+* ``glb`` / ``gltf``: ``bpy.ops.export_scene.gltf`` - one skin; TreeGen's axis-angle wind
+  is left out of that export and written by ``gltf_clip`` as one rotation channel per bone
+  at TreeGen's key times (first and last keys equal: the loop closes), the clip named
+  ``Wind``; a rig the user animated further goes through the exporter's own animation
+  export instead (see write_gltf). ``gltf`` is the embedded variant (one JSON file, data
+  URIs).
 * ``fbx``: ``bpy.ops.export_scene.fbx`` with the settings Unity and Unreal import as a
   skinned, animated mesh, textures embedded.
 * ``blend``: a copy of the scene with ``save_as_mainfile(copy=True)``.
@@ -81,13 +84,14 @@ GLTF_WANTED = {
     "export_def_bones": False, "export_leaf_bone": False,
     "export_armature_object_remove": True, "export_hierarchy_flatten_bones": False,
     "export_rest_position_armature": True,
-    # Animation: every action as its own clip (we have one, renamed to "Wind"), over the
-    # action's own frame range (use_frame_range: exactly one loop, first key to the closing
-    # key), not the scene's. No forced sampling: our keys go out as they are, Bezier as
-    # CUBICSPLINE (6x faster than sampling every frame, and smaller); the closing key equals
-    # the first, so the loop closes exactly. The keys start at frame 0 (reset_scene), since
-    # slide-to-zero only applies to sampled channels. Constant channels (the bones'
-    # translation and scale, the unmoving root) shrink to two keys.
+    # Animation (TreeGen's own axis-angle wind turns export_animations off and is written by
+    # gltf_clip instead, 3-4x faster than this path; these options are for other rigs):
+    # every action as its own clip (renamed to "Wind"), over the action's own frame range
+    # (use_frame_range: exactly one loop, first key to the closing key), not the scene's.
+    # No forced sampling for quaternion bones: keys go out as they are, Bezier as
+    # CUBICSPLINE; write_gltf forces it when a bone is in another rotation mode. The keys
+    # start at frame 0 (reset_scene), since slide-to-zero only applies to sampled channels.
+    # Constant channels (the bones' translation and scale) shrink to two keys.
     "export_animations": True, "export_animation_mode": 'ACTIONS',
     "export_frame_range": False, "export_frame_step": 1, "export_force_sampling": False,
     "export_sampling_interpolation_fallback": 'LINEAR',
@@ -261,12 +265,46 @@ def _gltf_embedded_allowed():
 
 
 def write_gltf(path: Path, fmt: str, arm_ob) -> None:
+    """The tree as glTF. A rig with TreeGen's axis-angle wind (one angle curve per bone,
+    nothing else animated) is exported without animation and gets its clip from
+    ``gltf_clip`` - quaternion keys at TreeGen's key times; Blender's exporter would sample
+    axis-angle bones every frame. Anything else (a rig the user keyed further, for
+    instance) goes through Blender's exporter with animation, sampled every frame when a
+    pose bone is not in quaternion mode: unsampled, the exporter turns an angle-only
+    axis-angle curve into wrong rotations (measured: 0.5 off)."""
+    from .blender import animation
+    from . import gltf_clip
+    keys = animation.read_angle_keys(arm_ob) if not _other_animation(arm_ob) else None
+    options = gltf_options(fmt)
+    if keys is not None:
+        options["export_animations"] = False
+    elif any(b.rotation_mode != 'QUATERNION' for b in arm_ob.pose.bones):
+        options["export_force_sampling"] = True
     with _renamed(_wind_action(arm_ob), GLTF_ANIMATION_NAME), _gltf_embedded_allowed():
-        result = bpy.ops.export_scene.gltf(filepath=str(path), **gltf_options(fmt))
+        result = bpy.ops.export_scene.gltf(filepath=str(path), **options)
     _check(result, "glTF exporter")
+    if keys is not None:
+        render = bpy.context.scene.render
+        gltf_clip.add_wind_clip(path, fmt, keys, render.fps / render.fps_base,
+                                GLTF_ANIMATION_NAME)
     if len([b for b in arm_ob.data.bones if b.parent is None]) > 1:
         # Several trunks: the exporter keeps the armature node and hangs the meshes on it.
         gltf_json.edit(path, fmt, gltf_json.hoist_skinned_meshes)
+
+
+def _other_animation(arm_ob) -> bool:
+    """Whether anything but ``arm_ob`` carries animation (an action, NLA tracks or
+    drivers) that the exporter would write."""
+    for collection in (bpy.data.objects, bpy.data.meshes, bpy.data.armatures,
+                       bpy.data.materials, bpy.data.shape_keys, bpy.data.node_groups,
+                       bpy.data.cameras, bpy.data.lights, bpy.data.worlds):
+        for block in collection:
+            adt = getattr(block, "animation_data", None)
+            if block == arm_ob or adt is None:
+                continue
+            if adt.action is not None or len(adt.nla_tracks) or len(adt.drivers):
+                return True
+    return False
 
 
 @contextlib.contextmanager

@@ -1,6 +1,7 @@
-"""Edits to the JSON of a glTF file Blender's exporter wrote (glb or embedded .gltf), the
-binary chunk untouched and the JSON re-encoded the way the exporter does (compact; tab
-indented for .gltf), so the same tree still gives the same bytes. No bpy here.
+"""Reading and rewriting a glTF file Blender's exporter wrote (glb or embedded .gltf), the
+JSON re-encoded the way the exporter does (compact; tab indented for .gltf), so the same
+tree still gives the same bytes. No bpy here. gltf_clip adds the wind clip through it,
+records adds what a file was made from, and:
 
 * :func:`hoist_skinned_meshes`: Blender keeps the armature object as a node when a rig has
   several root bones (a tree with several trunks) and puts the skinned meshes under it; the
@@ -11,9 +12,12 @@ indented for .gltf), so the same tree still gives the same bytes. No bpy here.
 
 from __future__ import annotations
 
+import base64
 import json
 import struct
 from pathlib import Path
+
+DATA_URI = "data:application/octet-stream;base64,"   # as Blender embeds a .gltf's buffer
 
 
 def read_glb(data: bytes) -> tuple[dict, bytes | None]:
@@ -35,25 +39,51 @@ def read_glb(data: bytes) -> tuple[dict, bytes | None]:
     return doc, bin_chunk
 
 
-def edit(path: Path, fmt: str, change) -> None:
-    """Apply ``change(doc)`` (in place) to the JSON of the ``fmt`` ("glb" / "gltf") file."""
+def read(path: Path, fmt: str, *, binary: bool = False):
+    """``(doc, buffer)`` of a glb or embedded .gltf file: the JSON document, and with
+    ``binary`` buffer 0's bytes (a bytearray, to append to), else None."""
     data = path.read_bytes()
     if fmt == "glb":
-        doc, bin_chunk = read_glb(data)
-    else:
-        doc, bin_chunk = json.loads(data), None
-    change(doc)
+        doc, chunk = read_glb(data)
+        if not binary:
+            return doc, None
+        chunk = chunk or b""
+        length = doc["buffers"][0]["byteLength"] if doc.get("buffers") else len(chunk)
+        return doc, bytearray(chunk[:length])
+    doc = json.loads(data.decode("utf-8"))
+    if not binary:
+        return doc, None
+    uri = doc["buffers"][0]["uri"]
+    if not uri.startswith("data:"):
+        raise ValueError(f"{path}: the buffer is not embedded")
+    return doc, bytearray(base64.b64decode(uri.split(",", 1)[1]))
+
+
+def write(path: Path, fmt: str, doc: dict, buffer: bytes | None = None) -> None:
+    """Write ``doc`` the way Blender's exporter encodes it, with ``buffer`` as buffer 0: a
+    glb's binary chunk, or a .gltf's embedded buffer (None: the .gltf's stays as it is)."""
     if fmt == "gltf":
+        if buffer is not None:
+            doc["buffers"][0]["uri"] = DATA_URI + base64.b64encode(bytes(buffer)).decode("ascii")
         text = json.dumps(doc, indent="\t", separators=(",", ":"), allow_nan=False) + "\n"
         path.write_bytes(text.encode("utf-8"))
         return
     js = json.dumps(doc, separators=(",", ":"), allow_nan=False).encode("utf-8")
     js += b" " * (-len(js) % 4)
     out = [struct.pack("<I4s", len(js), b"JSON"), js]
-    if bin_chunk is not None:
-        out += [struct.pack("<I4s", len(bin_chunk), b"BIN\0"), bin_chunk]
+    if buffer is not None:
+        buffer = bytes(buffer) + b"\0" * (-len(buffer) % 4)
+        out += [struct.pack("<I4s", len(buffer), b"BIN\0"), buffer]
     body = b"".join(out)
     path.write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
+
+
+def edit(path: Path, fmt: str, change) -> None:
+    """Apply ``change(doc)`` (in place) to the JSON of the ``fmt`` ("glb" / "gltf") file,
+    its binary data untouched."""
+    doc, buffer = read(path, fmt, binary=fmt == "glb")
+    change(doc)
+    write(path, fmt, doc, buffer)
 
 
 def hoist_skinned_meshes(doc: dict) -> bool:

@@ -1,9 +1,24 @@
 """Wind keys -> a looping action on the armature, in bulk.
 
-One action holds, per bone, four F-curves ``pose.bones["<name>"].rotation_quaternion``
-(w, x, y, z), grouped under the bone's name as Blender's own keying does. Keys go in with
-``keyframe_points.add`` + ``foreach_set``; each curve gets a CYCLES modifier so the sway loops
-forever, and the action is marked cyclic over one loop so exporters (glTF) sample one period.
+The sway turns each bone about one fixed axis (up x wind, in the bone's rest space), so one
+animated channel per bone carries it. Two layouts (``rotation=``):
+
+* ``'AXIS_ANGLE'`` (what the tree builder writes): the pose bone is in axis-angle rotation
+  mode, its axis (``rotation_axis_angle[1:4]``) is set once and not animated, and one F-curve
+  per bone, ``pose.bones["<name>"].rotation_axis_angle`` index 0, keys the angle. A quarter
+  of the curves of the quaternion layout - and F-curve creation is quadratic (below).
+* ``'QUATERNION'``: four F-curves ``pose.bones["<name>"].rotation_quaternion`` (w, x, y, z).
+
+Both key the same seed keys at the same frames with the same (auto-clamped Bezier or linear)
+interpolation; between keys they differ only by interpolating the angle rather than the
+quaternion components (measured on W-large seed 1, 4,642 bones, every frame and a subframe
+of the loop: armature-space pose matrices differ by at most 1.0e-5, 7e-6 in the rotation
+part; a 19-iteration tree in the tests: below 1e-5). Curves are grouped under the bone's name as Blender's
+own keying does. Keys go in with ``keyframe_points.add`` + ``foreach_set``; each curve gets a
+CYCLES modifier so the sway loops forever, and the action is marked cyclic over one loop so
+exporters sample one period. Blender's glTF exporter samples axis-angle bones every frame
+(correct, larger); the command line's glTF writer (``export.py``) writes quaternion keys
+itself from the same keys.
 
 Blender versions: 4.2/4.3 store F-curves on the action itself (legacy API). 4.4 introduced
 slotted actions (slot -> layer -> keyframe strip -> channelbag -> F-curves) and 5.0 removed the
@@ -24,7 +39,9 @@ a 2-core machine that other jobs were loading (hence the spread), in seconds::
     2,000     8,000          0.6 - 1.4                  0.5 - 1.3
     8,000    32,000           78 - 135                   15 - 36
 
-So 40,000 bones (160,000 curves) would take minutes on 5.0 and far longer on 4.2. Skipping
+So 40,000 bones (160,000 curves) would take minutes on 5.0 and far longer on 4.2. The
+axis-angle layout asks for a quarter of the curves: W-large (3,593 bones) writes its action
+in 0.09-0.16 s instead of 0.7 s. Skipping
 the per-bone groups (``group_curves=False``) makes creation about 3.5x cheaper on 5.0 and 2x
 on 4.2, though still not linear; the tree builder groups small rigs only (see
 ``blender/build.py``), where the groups keep the Graph Editor navigable at no real cost.
@@ -38,6 +55,8 @@ import bpy
 import numpy as np
 
 ROTATION_PATH = 'pose.bones["{}"].rotation_quaternion'
+AXIS_ANGLE_PATH = 'pose.bones["{}"].rotation_axis_angle'
+ROTATIONS = ("AXIS_ANGLE", "QUATERNION")
 SLOTTED_ACTIONS_VERSION = (4, 4, 0)
 
 
@@ -146,15 +165,45 @@ def hemisphere_continuous(quats: np.ndarray) -> np.ndarray:
     return quats * signs[..., None]
 
 
-def _key_coordinates(frames: np.ndarray, quats: np.ndarray) -> np.ndarray:
-    """(B, 4, K*2) float32: per bone and quaternion component, the flat (frame, value) pairs
+def sway_axes_and_angles(quats: np.ndarray, axes=None, tolerance: float = 1e-6):
+    """(B, 3) unit rotation axes and (B, K) angles (radians) of rotations about one fixed axis
+    per bone, from (B, K, 4) quaternions (w, x, y, z).
+
+    ``axes`` (B, 3), when given, are the axes (the builder passes up x wind in each bone's
+    rest space, so a bone that never moves still has the sway axis); otherwise each bone's
+    axis is taken from its largest rotation, and a bone that never moves gets +X. The angle
+    is 2 atan2(v . axis, w), unwrapped along the keys so that a sign-flipped key (the same
+    rotation) does not swing the bone through a full turn. Raises ValueError when a bone's
+    keys do not turn about one axis."""
+    w, v = quats[..., 0], quats[..., 1:]
+    if axes is None:
+        norms = np.linalg.norm(v, axis=-1)                       # (B, K)
+        biggest = v[np.arange(len(v)), np.argmax(norms, axis=1)]  # (B, 3)
+        size = np.linalg.norm(biggest, axis=-1, keepdims=True)
+        axes = np.where(size > 1e-12, biggest / np.where(size > 0, size, 1.0),
+                        np.array([1.0, 0.0, 0.0]))
+    else:
+        axes = np.asarray(axes, dtype=np.float64)
+        axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+        if axes.shape != (len(quats), 3):
+            raise ValueError(f"axes must have shape {(len(quats), 3)}, got {axes.shape}")
+    along = np.einsum("bki,bi->bk", v, axes)
+    off = v - along[..., None] * axes[:, None, :]
+    if quats.size and float(np.abs(off).max()) > tolerance:
+        raise ValueError("the keys of a bone do not turn about one fixed axis; "
+                         "use rotation='QUATERNION'")
+    return axes, np.unwrap(2.0 * np.arctan2(along, w), axis=1)
+
+
+def _key_coordinates(frames: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(B, C, K*2) float32: per bone and channel, the flat (frame, value) pairs
     ``keyframe_points.foreach_set("co", ...)`` wants (float32 matches the C layout, so the
-    set is a copy rather than a per-item conversion)."""
-    B, K = quats.shape[:2]
-    co = np.empty((B, 4, K, 2), dtype=np.float32)
+    set is a copy rather than a per-item conversion). ``values`` is (B, K, C)."""
+    B, K, C = values.shape
+    co = np.empty((B, C, K, 2), dtype=np.float32)
     co[..., 0] = frames
-    co[..., 1] = quats.transpose(0, 2, 1)
-    return co.reshape(B, 4, K * 2)
+    co[..., 1] = values.transpose(0, 2, 1)
+    return co.reshape(B, C, K * 2)
 
 
 def _enum_value(struct, prop: str, identifier: str) -> int:
@@ -166,6 +215,13 @@ class _KeyFill:
     """Per-curve constant arrays for the bulk keyframe fill, built once per write."""
 
     def __init__(self, key_count: int, interpolation: str):
+        self.count = key_count
+        # add() gives new keys the user's preferred interpolation and handle type; when those
+        # are what we want, setting them again is skipped (3 of 7 calls per curve: W-large
+        # 37 -> 27 ms of CPU for 3,593 curves).
+        edit = bpy.context.preferences.edit
+        self.preset = (edit.keyframe_new_interpolation_type == interpolation
+                       and edit.keyframe_new_handle_type == 'AUTO_CLAMPED')
         # Keyframe enums are C chars: uint8 matches, as in Blender's own FBX importer.
         self.interpolation = np.full(
             key_count, _enum_value(bpy.types.Keyframe, "interpolation", interpolation), np.uint8)
@@ -176,12 +232,13 @@ class _KeyFill:
     def fill(self, fcurve, co: np.ndarray) -> None:
         """Write one curve's keys and make it loop."""
         points = fcurve.keyframe_points
-        points.add(len(self.interpolation))
+        points.add(self.count)
         points.foreach_set("co", co)
-        points.foreach_set("interpolation", self.interpolation)
-        # Set explicitly: add() takes the user's preference for new keys, which may differ.
-        points.foreach_set("handle_left_type", self.handle)
-        points.foreach_set("handle_right_type", self.handle)
+        if not self.preset:
+            # add() took the user's preference for new keys, which differs from ours.
+            points.foreach_set("interpolation", self.interpolation)
+            points.foreach_set("handle_left_type", self.handle)
+            points.foreach_set("handle_right_type", self.handle)
         # With a CYCLES modifier as the first modifier, Blender computes the auto handles of
         # the first and last key from their neighbours across the seam, so the loop point is
         # as smooth as the rest; update() then sorts the keys and settles every handle.
@@ -198,16 +255,18 @@ def _clear_legacy(action) -> None:
         action.groups.remove(group)
 
 
-def _legacy_curve_factory(action, ob, group_curves):
-    """4.2/4.3: F-curves live on the action; ``action_group`` files them under the bone."""
+def _legacy_curve_factory(action, ob, group_curves, channels):
+    """4.2/4.3: F-curves live on the action; ``action_group`` files them under the bone.
+    ``channels``: (path template, indices) of the curves each bone gets."""
     _clear_legacy(action)
     action.id_root = 'OBJECT'
+    template, indices = channels
 
     def new_curves(bone_name):
-        path = ROTATION_PATH.format(bone_name)
+        path = template.format(bone_name)
         if not group_curves:
-            return [action.fcurves.new(path, index=i) for i in range(4)]
-        return [action.fcurves.new(path, index=i, action_group=bone_name) for i in range(4)]
+            return [action.fcurves.new(path, index=i) for i in indices]
+        return [action.fcurves.new(path, index=i, action_group=bone_name) for i in indices]
 
     return new_curves, None
 
@@ -227,20 +286,21 @@ def _reset_slotted(action, ob):
     return slot
 
 
-def _slotted_curve_factory(action, ob, group_curves):
+def _slotted_curve_factory(action, ob, group_curves, channels):
     """4.4+: F-curves live in the channelbag of the object's slot on a keyframe strip."""
     slot = _reset_slotted(action, ob)
     strip = action.layers.new("Layer").strips.new(type='KEYFRAME')
     bag = strip.channelbag(slot, ensure=True)
+    template, indices = channels
 
     def new_curves(bone_name):
+        path = template.format(bone_name)
         if not group_curves:
-            return [bag.fcurves.new(ROTATION_PATH.format(bone_name), index=i) for i in range(4)]
+            return [bag.fcurves.new(path, index=i) for i in indices]
         # groups.new + FCurve.group works from 4.4 on; fcurves.new(group_name=) only from 5.0.
         # It costs the same on 5.0, and one path for all slotted versions is one path tested.
         group = bag.groups.new(bone_name)
-        path = ROTATION_PATH.format(bone_name)
-        curves = [bag.fcurves.new(path, index=i) for i in range(4)]
+        curves = [bag.fcurves.new(path, index=i) for i in indices]
         for fcurve in curves:
             fcurve.group = group
         return curves
@@ -269,26 +329,40 @@ def _set_loop_range(action, frame_first: float, frame_last: float) -> None:
 
 def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
                       frame_start=1, name="Tree_Wind", action=None,
-                      interpolation='BEZIER', group_curves=True) -> bpy.types.Action:
+                      interpolation='BEZIER', group_curves=True, rotation='QUATERNION',
+                      axes=None) -> bpy.types.Action:
     """Write looping rotation keys for ``bone_names`` into an action on ``arm_obj``.
 
     ``times_seconds`` (K,) run 0..period; ``quaternions`` (B, K, 4) are (w, x, y, z) pose-bone
     rotations, the last key equal to the first. Keys land at ``frame_start + t * fps``.
 
+    ``rotation`` picks the layout (see the module docstring): ``'QUATERNION'``, four curves
+    per bone, or ``'AXIS_ANGLE'``, one angle curve per bone about a constant axis (the
+    rotations of each bone must turn about one axis; ``axes`` (B, 3) may name it, see
+    :func:`sway_axes_and_angles`). The named pose bones are switched to that rotation mode.
+
     With ``action`` given, that action is emptied and refilled (it keeps its name and any
     references to it); otherwise a new action called ``name`` is made. ``interpolation`` is a
     Keyframe interpolation identifier: BEZIER (auto-clamped, cyclic handles: a smooth sway,
     seamless at the loop point) or LINEAR (straight segments between keys, as sampled).
-    The named pose bones are switched to quaternion rotation. Returns the action."""
+    Returns the action."""
+    if rotation not in ROTATIONS:
+        raise ValueError(f"rotation must be one of {ROTATIONS}, got {rotation!r}")
     times, quats = _checked_arrays(bone_names, times_seconds, quaternions, fps)
     pose_bones = _pose_bones(arm_obj, bone_names)
     frames = key_frames(times, fps, frame_start)
-    co = _key_coordinates(frames, hemisphere_continuous(quats))
+    if rotation == 'AXIS_ANGLE':
+        bone_axes, angles = sway_axes_and_angles(quats, axes)
+        co = _key_coordinates(frames, angles[..., None])
+        channels = (AXIS_ANGLE_PATH, (0,))
+    else:
+        co = _key_coordinates(frames, hemisphere_continuous(quats))
+        channels = (ROTATION_PATH, (0, 1, 2, 3))
 
     if action is None:
         action = bpy.data.actions.new(name)
     factory = _slotted_curve_factory if uses_slotted_actions() else _legacy_curve_factory
-    new_curves, slot = factory(action, arm_obj, group_curves)
+    new_curves, slot = factory(action, arm_obj, group_curves, channels)
 
     # All curves first, keys second: creating a curve scans every existing one, and with
     # key arrays allocated in between, those scans miss the cache (4.2: 2.3x slower at
@@ -299,8 +373,105 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
         for i, fcurve in enumerate(bone_curves):
             keys.fill(fcurve, co[b, i])
 
-    for pose_bone in pose_bones:
-        pose_bone.rotation_mode = 'QUATERNION'
+    for b, pose_bone in enumerate(pose_bones):
+        pose_bone.rotation_mode = rotation
+        if rotation == 'AXIS_ANGLE':
+            # The axis is the bone's own (not animated); the angle curve overrides [0].
+            pose_bone.rotation_axis_angle = (float(angles[b, 0]), *bone_axes[b].tolist())
     _set_loop_range(action, float(frames[0]), float(frames[-1]))
     _assign(arm_obj, action, slot)
     return action
+
+
+# --- Reading the angle layout back (the command line's glTF writer) -------------------------
+
+class AngleKeys:
+    """The keys of an axis-angle wind action as Blender plays them, per bone: ``bones`` (B,)
+    names, ``frames`` (K,) key frames (the same for every bone), ``axes`` (B, 3) the pose
+    bones' constant axes, ``angles`` (B, K) radians, ``slope_in`` / ``slope_out`` (B, K) the
+    angle's slope (radians per frame) arriving at and leaving each key, from the Bezier
+    handles (LINEAR: the neighbouring chords), and ``interpolation`` ('BEZIER' or
+    'LINEAR')."""
+
+    def __init__(self, bones, frames, axes, angles, slope_in, slope_out, interpolation):
+        self.bones, self.frames, self.axes = bones, frames, axes
+        self.angles, self.slope_in, self.slope_out = angles, slope_in, slope_out
+        self.interpolation = interpolation
+
+
+def _curve_array(points, prop: str, count: int) -> np.ndarray:
+    out = np.empty(2 * count, np.float32)
+    points.foreach_get(prop, out)
+    return out.reshape(count, 2).astype(np.float64)
+
+
+def read_angle_keys(arm_ob):
+    """The active action's keys when it is exactly the axis-angle layout
+    :func:`write_wind_action` writes (one ``rotation_axis_angle[0]`` curve per bone, pose
+    bones in AXIS_ANGLE mode, the same key frames on every curve, one interpolation, at most
+    a CYCLES modifier, the action's frame range from the first to the last key, no NLA
+    tracks and no drivers); else None - a rig the user changed, for instance by keying
+    other channels on top."""
+    adt = arm_ob.animation_data
+    action = adt.action if adt is not None else None
+    if action is None or len(adt.nla_tracks) or len(adt.drivers):
+        return None
+    prefix, suffix = 'pose.bones["', '"].rotation_axis_angle'
+    pose_bones = arm_ob.pose.bones
+    names, rows = [], []
+    modes = {_enum_value(bpy.types.Keyframe, "interpolation", m): m
+             for m in ('BEZIER', 'LINEAR')}
+    frames = kinds = None
+    for fcurve in action_fcurves(action, arm_ob):
+        path = fcurve.data_path
+        if (fcurve.array_index != 0 or not path.startswith(prefix)
+                or not path.endswith(suffix) or fcurve.mute):
+            return None
+        name = path[len(prefix):-len(suffix)]
+        bone = pose_bones.get(name)
+        if bone is None or bone.rotation_mode != 'AXIS_ANGLE':
+            return None
+        if any(m.type != 'CYCLES' or m.mute for m in fcurve.modifiers) or len(fcurve.modifiers) > 1:
+            return None
+        points = fcurve.keyframe_points
+        count = len(points)
+        co = _curve_array(points, "co", count)
+        interp = np.empty(count, np.uint8)
+        points.foreach_get("interpolation", interp)
+        if frames is None:
+            frames, kinds = co[:, 0], set(interp[:-1].tolist()) if count > 1 else set()
+            if count < 2 or len(kinds) != 1 or not kinds <= set(modes):
+                return None
+        elif (count != len(frames) or not np.array_equal(co[:, 0], frames)
+              or set(interp[:-1].tolist()) != kinds):
+            return None
+        names.append(name)
+        rows.append((co[:, 1], _curve_array(points, "handle_left", count),
+                     _curve_array(points, "handle_right", count)))
+    if not names or len(set(names)) != len(names):
+        return None
+    if action.use_frame_range and not (
+            math.isclose(action.frame_start, frames[0], abs_tol=1e-3)
+            and math.isclose(action.frame_end, frames[-1], abs_tol=1e-3)):
+        return None
+    interpolation = modes[next(iter(kinds))]
+    angles = np.array([r[0] for r in rows])
+    if interpolation == 'BEZIER':
+        left = np.array([r[1] for r in rows])
+        right = np.array([r[2] for r in rows])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope_in = (angles - left[..., 1]) / (frames - left[..., 0])
+            slope_out = (right[..., 1] - angles) / (right[..., 0] - frames)
+        slope_in, slope_out = np.nan_to_num(slope_in), np.nan_to_num(slope_out)
+    else:
+        chord = np.diff(angles, axis=1) / np.diff(frames)
+        slope_in = np.concatenate([chord[:, :1], chord], axis=1)
+        slope_out = np.concatenate([chord, chord[:, -1:]], axis=1)
+    axis_angle = np.empty(4 * len(pose_bones), np.float32)
+    pose_bones.foreach_get("rotation_axis_angle", axis_angle)
+    index = {b.name: i for i, b in enumerate(pose_bones)}
+    axes = axis_angle.reshape(-1, 4)[[index[n] for n in names], 1:].astype(np.float64)
+    norms = np.linalg.norm(axes, axis=1, keepdims=True)
+    if not np.all(norms > 0):
+        return None
+    return AngleKeys(names, frames, axes / norms, angles, slope_in, slope_out, interpolation)
