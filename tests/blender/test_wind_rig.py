@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from mathutils import Matrix, Quaternion
 
-from treegen_addon import export, gltf_clip
+from treegen_addon import export, gltf_json
 from treegen_addon.blender import animation, build
 from treegen_addon.core.params import TreeGrowthProperties
 
@@ -149,7 +149,7 @@ def validate(path) -> dict:
 def write_cli_gltf(arm_ob, path, fmt="glb"):
     with export.captured_output():
         export.write_gltf(path, fmt, arm_ob)
-    return gltf_clip._read(path, fmt)
+    return gltf_json.read(path, fmt, binary=True)
 
 
 # --- the rig in Blender ------------------------------------------------------------------
@@ -283,7 +283,7 @@ def test_file_export_gltf_by_hand_samples_the_same_motion(scene, tmp_path):
     with export.captured_output():
         assert bpy.ops.export_scene.gltf(filepath=str(path), export_format='GLB') == {
             'FINISHED'}
-    doc, binary = gltf_clip._read(path, "glb")
+    doc, binary = gltf_json.read(path, "glb", binary=True)
     tracks = rotation_tracks(doc, binary)
     assert len(tracks) == len(arm_ob.pose.bones)
     times = max((track[0] for track in tracks.values()), key=len)
