@@ -64,7 +64,8 @@ wheel: $(VENV)/.installed
 	$(PY) -m pip wheel --quiet --disable-pip-version-check --no-deps --wheel-dir dist .
 	rm -rf build treegen.egg-info
 
-# docs/parameters.md is generated from the parameter dataclass (a test checks it is current).
+# docs/parameters.md (from the parameter dataclass) and the gallery of docs/index.md (from the
+# presets) are generated; tests check both are current.
 docs: $(VENV)/.installed
 	$(PY) tools/gen_param_docs.py
 

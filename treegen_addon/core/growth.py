@@ -24,6 +24,8 @@ from .model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_a
 from .numbers import number_text
 from .params import TreeGrowthProperties
 from .shape import BranchState, Shape
+from .vec3 import add as _add, cross as _cross, normalize as _normalize, rotate as _rotate
+from .vec3 import scale as _scale
 
 # New branches start this many taper steps thinner than their parent (seed fStepScale):
 # thin enough to be rotated inside the parent without piercing its skin.
@@ -32,40 +34,6 @@ BRANCH_STEP_SCALE = 4.0
 
 class TreeTooLargeError(ValueError):
     """Growth would exceed ``max_nodes``."""
-
-
-# --- small vector helpers on 3-tuples ---------------------------------------------------------
-
-def _add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
-def _scale(a, s):
-    return (a[0] * s, a[1] * s, a[2] * s)
-
-
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _normalize(a):
-    n = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-    if n == 0.0:
-        return a
-    return (a[0] / n, a[1] / n, a[2] / n)
-
-
-def _rotate(v, axis, angle_deg):
-    """Rotate v about the unit axis by angle (right-handed, Rodrigues)."""
-    t = math.radians(angle_deg)
-    c, s = math.cos(t), math.sin(t)
-    k = axis
-    kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2]
-    kxv = _cross(k, v)
-    f = kv * (1.0 - c)
-    return (v[0] * c + kxv[0] * s + k[0] * f,
-            v[1] * c + kxv[1] * s + k[1] * f,
-            v[2] * c + kxv[2] * s + k[2] * f)
 
 
 def initial_right(direction):

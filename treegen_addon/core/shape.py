@@ -4,9 +4,12 @@ placement and a dominant trunk.
 ``growth.py`` is the chapter; it calls this module at a few named points, each a no-op when
 its parameters are at their defaults, so the chapter's tree stays bit-identical:
 
-* :func:`new_branch_budget` - the iteration budget (and so the taper) of a new branch;
-* :func:`placement_turn` - the turn of a new branch about its parent (random in the chapter);
-* :func:`droop` - the pull of gravity on a continuation's direction;
+* :meth:`Shape.new_branch_budget` - the iteration budget (and so the taper) of a new
+  branch, and :meth:`Shape.start_radii` its start thickness;
+* :meth:`Shape.placement_turn` - the turn of a new branch about its parent (random in the
+  chapter), and :meth:`Shape.split_count` - how many start at a whorl;
+* :meth:`Shape.split_scale` - the split chances by branch order;
+* :meth:`Shape.droop` - the pull of gravity on a continuation's direction;
 * :attr:`Shape.straight_trunk` - the trunk keeps its line and is never ended by a split.
 
 The exact rules are stated in docs/algorithm.md, "Beyond the chapter". Vector maths uses
@@ -18,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from . import vec3
 from .params import TreeGrowthProperties
 
 DOWN = (0.0, 0.0, -1.0)
@@ -67,7 +71,7 @@ class Shape:
         self.placement = p.branch_placement
         self.gravity = p.gravity
         self.root_radius = p.root_dimensions[0]
-        self.axis = _unit(tuple(p.initial_direction))
+        self.axis = vec3.normalize(tuple(p.initial_direction))
         self.height, self.crown_base = _trunk_heights(p, step)
 
     # -- budgets -----------------------------------------------------------------------
@@ -106,7 +110,7 @@ class Shape:
         shape = SHAPE_RATIOS.get(self.p.crown_shape)
         if shape is None:
             return 1.0
-        h = _dot(position, self.axis)
+        h = vec3.dot(position, self.axis)
         span = self.height - self.crown_base
         ratio = (self.height - h) / span if span > 0 else 0.0
         return max(0.0, shape(min(1.0, max(0.0, ratio))))
@@ -158,27 +162,20 @@ class Shape:
         target = DOWN if self.gravity > 0 else UP
         d = turn_toward(direction, target, angle)
         if d[2] < 0.0 and height + d[2] * next_length < 0.0:
-            d = _unit((d[0], d[1], 0.0)) if (d[0] or d[1]) else direction
+            d = vec3.normalize((d[0], d[1], 0.0)) if (d[0] or d[1]) else direction
         return d
 
 
 def turn_toward(direction: tuple, target: tuple, angle_deg: float) -> tuple:
     """Rotate the unit ``direction`` toward the unit ``target`` by ``angle_deg``, no further
     than reaching it."""
-    cos_between = max(-1.0, min(1.0, _dot(direction, target)))
-    between = math.degrees(math.acos(cos_between))
-    axis = _cross(direction, target)
-    n = math.sqrt(_dot(axis, axis))
+    axis = vec3.cross(direction, target)
+    n = math.sqrt(vec3.dot(axis, axis))
     if n < 1e-12 or angle_deg <= 0.0:
         return direction   # already there (or exactly opposite: no preferred side)
-    axis = (axis[0] / n, axis[1] / n, axis[2] / n)
-    t = math.radians(min(angle_deg, between))
-    c, s = math.cos(t), math.sin(t)
-    kxv = _cross(axis, direction)
-    kv = _dot(axis, direction)
-    return _unit((direction[0] * c + kxv[0] * s + axis[0] * kv * (1.0 - c),
-                  direction[1] * c + kxv[1] * s + axis[1] * kv * (1.0 - c),
-                  direction[2] * c + kxv[2] * s + axis[2] * kv * (1.0 - c)))
+    between = math.degrees(math.acos(max(-1.0, min(1.0, vec3.dot(direction, target)))))
+    return vec3.normalize(vec3.rotate(direction, vec3.scale(axis, 1.0 / n),
+                                      min(angle_deg, between)))
 
 
 def _trunk_heights(p: TreeGrowthProperties, step: tuple) -> tuple[float, float]:
@@ -192,16 +189,3 @@ def _trunk_heights(p: TreeGrowthProperties, step: tuple) -> tuple[float, float]:
     # (Min_Split_Iteration + 2)-th trunk node (the root and its first child share iteration 0).
     base = sum(lengths[:min(p.min_split_iteration + 1, len(lengths))])
     return sum(lengths), base
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _unit(a):
-    n = math.sqrt(_dot(a, a))
-    return a if n == 0.0 else (a[0] / n, a[1] / n, a[2] / n)
