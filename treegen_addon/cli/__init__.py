@@ -4,6 +4,7 @@
     python -m treegen_addon generate --set max_iteration_count=14 --seeds 1-8 --jobs 2
     treegen presets
     treegen params --json
+    treegen view out/trees/broadleaf_1.glb
 
 One argparse definition serves every door: ``bpy.utils.register_cli_command("treegen",
 main)`` (registered with the extension, so ``blender -b -c treegen ...`` works once it is
@@ -26,7 +27,8 @@ argparse definition), values.py (option values), plan.py (everything checked bef
 first tree), run.py (running a plan, progress, Ctrl-C, the runner interface), local.py (the
 runners on this machine), cluster.py (the Dask runner, --cluster), manifest.py, shards.py
 (--shard, --only-missing, manifest merge), generate.py (the generate command), listings.py
-(presets, params) and, here, the entry point.
+(presets, params), view.py (the view command's local server for the three.js page in
+treegen_addon/viewer/) and, here, the entry point.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from .listings import cmd_params, cmd_presets, parameter_table
 from .parser import build_parser
 from .shards import cmd_manifest
 from .values import parse_overrides, parse_seed_list, parse_value
+from .view import cmd_view
 
 
 def main(argv=None) -> int:
@@ -56,6 +59,8 @@ def main(argv=None) -> int:
             return cmd_manifest(args, argv)
         if args.command == "presets":
             return cmd_presets(args)
+        if args.command == "view":
+            return cmd_view(args)
         return cmd_params(args)
     except UsageError as err:
         for problem in err.problems:

@@ -150,6 +150,30 @@ def build_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser("presets", help="list the built-in and user presets, one per line")
     pre.add_argument("--json", action="store_true", help="print JSON instead of text")
 
+    view = sub.add_parser(
+        "view", help="play an exported glb/gltf tree in a local three.js page",
+        description="Serve a page on 127.0.0.1 that plays the tree with three.js: the Wind "
+                    "clip or the shader wind from the vertex data, orbit camera, ground, "
+                    "levels of detail. Nothing is fetched from the network: three.js is "
+                    "served from --three (in a TreeGen checkout, `npm ci` installs it). "
+                    "Ctrl-C stops the server.")
+    view.add_argument("file", metavar="FILE", help="the .glb (or .gltf) file to show")
+    view.add_argument("--port", metavar="N", type=int, default=0,
+                      help="the port to listen on (default 0: a free one; the URL is "
+                           "printed)")
+    view.add_argument("--no-browser", action="store_true",
+                      help="only print the URL; do not open a web browser")
+    view.add_argument("--three", metavar="DIR",
+                      help="the folder of the npm package three (default: the "
+                           "checkout's node_modules/three)")
+    view.add_argument("--check", metavar="DIR",
+                      help="run the page's self-checks: when the page (opened at the URL) "
+                           "reports, write DIR/report.json and a PNG per case, then exit "
+                           "(status 1 when a check failed); for tests")
+    view.add_argument("--timeout", metavar="SECONDS", type=float, default=120.0,
+                      help="with --check: how long to wait for the report (default 120)")
+    view.add_argument("--verbose", action="store_true", help="log every request")
+
     par = sub.add_parser("params", help="describe every parameter: type, default, range, "
                                         "description")
     par.add_argument("--json", action="store_true", help="print JSON instead of text")
