@@ -8,7 +8,7 @@ REQ42 ?= requirements/bpy-4.2.txt
 PY = $(VENV)/bin/python
 PYTEST_ARGS ?= -q
 
-.PHONY: test test-one demo bench bench-huge build wheel docs docs-images clean venv
+.PHONY: test test-one demo view bench bench-huge build wheel docs docs-images clean venv
 
 # A venv is (re)made when its requirements file changes.
 $(VENV)/.installed: $(REQ)
@@ -26,7 +26,7 @@ $(VENV42)/.installed: $(REQ42)
 venv: $(VENV)/.installed
 
 # The Khronos glTF Validator (npm, pinned by package-lock.json) that the CLI tests and the
-# demo run on every glTF file they write.
+# demo run on every glTF file they write, and three.js for `treegen view` and its test.
 node_modules/.installed: package.json package-lock.json
 	npm ci --no-audit --no-fund
 	touch $@
@@ -41,6 +41,15 @@ test-one: node_modules/.installed
 
 demo: $(VENV)/.installed node_modules/.installed
 	$(PY) -m treegen_addon.demo
+
+# The demo tree in the browser: `treegen view` serves the three.js page (three from
+# node_modules) on 127.0.0.1 and prints the URL; Ctrl-C stops it. VIEW_ARGS=--no-browser
+# only prints the URL; VIEW_FILE=other.glb shows another file.
+VIEW_FILE ?= out/demo/tree.glb
+VIEW_ARGS ?=
+view: $(VENV)/.installed node_modules/.installed
+	@test -f $(VIEW_FILE) || [ "$(VIEW_FILE)" != out/demo/tree.glb ] || $(MAKE) --no-print-directory demo
+	$(PY) -m treegen_addon view $(VIEW_FILE) $(VIEW_ARGS)
 
 # Timings of growth, build, animation and export against Blender's own floor: a table, and
 # out/bench.json. bench: W-default (seeds 1-20) and W-large (seeds 1-5); bench-huge: W-huge.
