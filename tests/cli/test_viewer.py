@@ -164,9 +164,14 @@ def viewed(tmp_path_factory):
                                   stdout=log, stderr=subprocess.STDOUT,
                                   start_new_session=True)
     try:
-        out, err = view.communicate(timeout=TIMEOUT + 10)
-    except subprocess.TimeoutExpired:
-        view.kill()
+        deadline = time.monotonic() + TIMEOUT + 10
+        while view.poll() is None and time.monotonic() < deadline:
+            if chrome.poll() is not None:           # the browser died: no report will come
+                time.sleep(1)
+                break
+            time.sleep(0.2)
+        if view.poll() is None:
+            view.kill()
         out, err = view.communicate()
     finally:
         try:
@@ -295,3 +300,14 @@ def test_the_docs_three_js_snippet_is_the_viewers(viewed):
     lines = [ln.strip() for ln in block.group(1).splitlines() if ln.strip()]
     missing = [ln for ln in lines if ln not in viewer]
     assert not missing, missing
+
+
+def test_view_names_a_missing_three_folder(tmp_path):
+    glb = tmp_path / "t.glb"
+    glb.write_bytes(b"glTF")
+    proc = subprocess.run([sys.executable, "-m", "treegen_addon", "view", str(glb),
+                           "--no-browser", "--three", str(tmp_path / "nothree")],
+                          capture_output=True, text=True, timeout=60, env=_env())
+    assert proc.returncode == 2
+    assert f"three.js not found: {tmp_path / 'nothree'} is missing" in proc.stderr
+    assert "npm ci" in proc.stderr and "http://" not in proc.stdout
