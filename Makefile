@@ -8,7 +8,7 @@ REQ42 ?= requirements/bpy-4.2.txt
 PY = $(VENV)/bin/python
 PYTEST_ARGS ?= -q
 
-.PHONY: test test-one demo view bench bench-huge build wheel docs docs-images clean venv
+.PHONY: chromium test test-one demo view bench bench-huge build wheel docs docs-images clean venv
 
 # A venv is (re)made when its requirements file changes.
 $(VENV)/.installed: $(REQ)
@@ -31,8 +31,15 @@ node_modules/.installed: package.json package-lock.json
 	npm ci --no-audit --no-fund
 	touch $@
 
+# Debian's chromium, which tests/cli/test_viewer.py drives headless: installed when missing
+# and we are root (CI is); otherwise the viewer test fails saying what to install.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 \
+	  && apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } \
+	  || echo "make: chromium is missing (apt-get install -y chromium as root)" >&2
+
 # The whole suite under both supported Blender lines.
-test: $(VENV)/.installed $(VENV42)/.installed node_modules/.installed
+test: $(VENV)/.installed $(VENV42)/.installed node_modules/.installed chromium
 	$(MAKE) --no-print-directory test-one VENV=$(VENV)
 	$(MAKE) --no-print-directory test-one VENV=$(VENV42)
 
