@@ -22,6 +22,10 @@ pytest.importorskip("distributed")
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["--set", "wind_period=2"]
+# Trees of about a second each, so a worker killed 0.3 s after the first tree is done is
+# in the middle of one (with SMALL's trees a batch could be over before the kill).
+SLOW = [*SMALL, "--set", "max_iteration_count=30", "--set", "two_split_chance=30",
+        "--set", "min_split_size=0.02"]
 TIMEOUT = 300
 
 
@@ -100,7 +104,7 @@ def test_a_killed_worker_loses_no_finished_file_and_its_tree_is_named(tmp_path):
         procs += workers
         run = subprocess.Popen(
             [sys.executable, "-m", "treegen_addon", "generate", "--count", "8", "--format",
-             "glb,fbx", *SMALL, "--out", str(out), "--manifest", str(manifest), "--cluster",
+             "glb,fbx", *SLOW, "--out", str(out), "--manifest", str(manifest), "--cluster",
              str(sched_file)], cwd=ROOT, env=env(), stderr=subprocess.PIPE, text=True)
         procs.append(run)
         for line in run.stderr:              # a tree done: both workers are in the next
@@ -129,7 +133,7 @@ def test_a_killed_worker_loses_no_finished_file_and_its_tree_is_named(tmp_path):
             assert (out / f["path"]).stat().st_size == f["bytes"]
 
     # Only the failed trees are built again.
-    again = treegen("generate", "--count", "8", "--format", "glb,fbx", *SMALL, "--out", out,
+    again = treegen("generate", "--count", "8", "--format", "glb,fbx", *SLOW, "--out", out,
                     "--only-missing", manifest, "--manifest", manifest)
     assert again.returncode == 0, again.stderr
     built = sorted(Path(ln.split()[1]).stem for ln in again.stderr.splitlines()
