@@ -386,3 +386,17 @@ def test_branch_radius_scale_thins_new_branches(seed):
     for b in begins:
         chapter = n.dimensions[n.parent[b], :2] - 4.0 * s
         assert np.allclose(n.dimensions[b, :2], 0.4 * chapter, rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_gravity_keeps_wood_above_the_ground(seed):
+    """Strong gravity on low branches: the wood levels out at the ground instead of
+    growing into it (the chapter, without gravity, lets it go anywhere)."""
+    m = tree(seed, gravity=80.0, min_split_iteration=1, split_deviation_min_cone=60.0,
+             split_deviation_max_cone=100.0)
+    n, mesh = m.nodes, m.mesh
+    wood = n.type[mesh.vertex_node] != FROND
+    # A segment may still end a little low where a bend after the check tilts it; a ring's
+    # own radius is the most it may reach under.
+    assert mesh.positions[wood, 2].min() > -0.02
+    assert (n.position[n.type != FROND, 2] > -1e-9).all()

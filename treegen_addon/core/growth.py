@@ -232,7 +232,18 @@ class _Grower:
         branch.placed += 1
         self.deviate(uid, p.split_deviation_min_cone, p.split_deviation_max_cone,
                      p.split_deviation_rotate, turn)
+        if self.shape.gravity:
+            self.level_above_ground(uid)
         return uid, state
+
+    def level_above_ground(self, uid: int):
+        """A new branch leaning into the ground grows level instead (beyond the chapter,
+        with gravity; see shape.py)."""
+        d = self.shape.above_ground(self.dir[uid], self.pos[uid][2], self.dims[uid][0],
+                                    self.dims[uid][2])
+        if d is not self.dir[uid]:
+            self.dir[uid] = d
+            self.right[uid] = _orthonormal_right(d, self.right[uid])
 
     def maybe_frond(self, node: int, iteration: int, continuation_ends: bool):
         """Seed 12.7: from Min_Frond_Create_Iteration on, a frond with Frond_Create_Chance,

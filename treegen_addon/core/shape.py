@@ -154,16 +154,26 @@ class Shape:
         """``direction`` turned toward the ground by gravity x length x thinness degrees
         (toward the sky for negative gravity), stopping at straight down (up). The trunk
         (order 0) and wood as thick as the trunk's root are not bent. A node at ``height``
-        whose next segment (``next_length``) would end under the ground grows level."""
+        whose next segment (``next_length``) would take its underside (``radius`` below
+        its axis) under the ground grows level."""
         if self.gravity == 0.0 or order == 0:
             return direction
         thinness = max(0.0, 1.0 - radius / self.root_radius)
         angle = abs(self.gravity) * length * thinness
         target = DOWN if self.gravity > 0 else UP
-        d = turn_toward(direction, target, angle)
-        if d[2] < 0.0 and height + d[2] * next_length < 0.0:
-            d = vec3.normalize((d[0], d[1], 0.0)) if (d[0] or d[1]) else direction
-        return d
+        return self.above_ground(turn_toward(direction, target, angle), height, radius,
+                                 next_length)
+
+    def above_ground(self, direction: tuple, height: float, radius: float,
+                     length: float) -> tuple:
+        """``direction``, or made level where a segment of ``length`` along it from a node
+        at ``height`` would take the wood's underside (``radius`` below its axis) under the
+        ground. Only with gravity: the chapter lets wood go where it grows."""
+        if self.gravity == 0.0 or direction[2] >= 0.0:
+            return direction
+        if height - radius + direction[2] * length >= 0.0 or not (direction[0] or direction[1]):
+            return direction
+        return vec3.normalize((direction[0], direction[1], 0.0))
 
 
 def turn_toward(direction: tuple, target: tuple, angle_deg: float) -> tuple:
