@@ -1,5 +1,5 @@
-"""Mesh rules beyond the chapter: how fronds are turned and multiplied into leaf cards, and
-the trunk's base flare. ``mesh.py`` (the chapter's skin) calls these; at the defaults
+"""Mesh rules beyond the chapter: how fronds are turned, sized and multiplied into leaf
+cards, and the trunk's base flare. ``mesh.py`` (the chapter's skin) calls these; at the defaults
 (grown orientation, one card, no flare) they give back the chapter's frames unchanged.
 
 The exact rules are stated in docs/algorithm.md, "Beyond the chapter". Trigonometry runs in
@@ -54,12 +54,23 @@ def _oriented(nodes: Nodes, uids: np.ndarray, orientation: str) -> tuple:
     return right, np.cross(axis, right), axis
 
 
-def above_ground(nodes: Nodes, uids: np.ndarray, size: np.ndarray) -> np.ndarray:
-    """Hanging cards shortened so they end above the ground (z = 0, where the trunk
-    stands): a card's height is at most its frond's height above the ground."""
-    out = size.copy()
-    out[:, 2] = np.minimum(size[:, 2], np.maximum(nodes.position[uids, 2], 0.0))
-    return out
+def card_sizes(nodes: Nodes, uids: np.ndarray, p: TreeGrowthProperties,
+               size: np.ndarray) -> np.ndarray:
+    """The chapter's frond sizes (n, 3) scaled by leaf_scale; a hanging card is at most as
+    tall as its frond is high above the ground (z = 0, where the trunk stands)."""
+    if p.leaf_scale != 1.0:
+        size = size * p.leaf_scale
+    if p.leaf_orientation == "hanging":
+        size = size.copy()
+        size[:, 2] = np.minimum(size[:, 2], np.maximum(nodes.position[uids, 2], 0.0))
+    return size
+
+
+def rest_on_ground(verts: np.ndarray, p: TreeGrowthProperties) -> None:
+    """Hanging cards' corners (n, 16, 3), in place: none below the ground (a card tilted by
+    the fan can still reach under it at full height)."""
+    if p.leaf_orientation == "hanging":
+        np.maximum(verts[..., 2], 0.0, out=verts[..., 2])
 
 
 def _level(v: np.ndarray, fallback) -> np.ndarray:

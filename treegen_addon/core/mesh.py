@@ -259,11 +259,7 @@ def _fronds(nodes, uids, vstart, fstart, p, positions, triangles, corner_uv):
     quads on the card's frame (right, ortho, axis)."""
     if len(uids) == 0:
         return
-    size = frond_sizes(nodes, uids, p)
-    if p.leaf_scale != 1.0:
-        size = size * p.leaf_scale
-    if p.leaf_orientation == "hanging":
-        size = foliage.above_ground(nodes, uids, size)
+    size = foliage.card_sizes(nodes, uids, p, frond_sizes(nodes, uids, p))
     side_len = np.where(_FROND_ALONG_ORTHO[None, :], size[:, 1:2], size[:, 0:1])
     for card, (right, ortho, axis) in enumerate(foliage.card_frames(nodes, uids, p)):
         right, ortho, axis = right[:, None, :], ortho[:, None, :], axis[:, None, :]
@@ -271,8 +267,7 @@ def _fronds(nodes, uids, vstart, fstart, p, positions, triangles, corner_uv):
         verts = (nodes.position[uids][:, None, :]
                  + side_axis * (side_len * _FROND_SIDE)[:, :, None]
                  + axis * (size[:, 2:3] * _FROND_UP)[:, :, None])
-        if p.leaf_orientation == "hanging":
-            verts[..., 2] = np.maximum(verts[..., 2], 0.0)   # resting on the ground
+        foliage.rest_on_ground(verts, p)
         first_vertex = vstart[uids] + card * FROND_VERTS
         positions[first_vertex[:, None] + np.arange(FROND_VERTS)] = verts
         fidx = (fstart[uids] + card * FROND_TRIS)[:, None] + np.arange(FROND_TRIS)
