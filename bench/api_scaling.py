@@ -5,7 +5,14 @@
 For each size n (bones), in a fresh factory scene, with none of TreeGen's logic:
 
 * ``edit_bones.new``: n bones in edit mode (each checks its name is unique);
+* ``edit_bones.join8``: the same n bones made as 8 armatures of n/8 (cheap: each name is
+  checked against its own armature's bones only), then joined into one by
+  ``bpy.ops.object.join`` - the route that would avoid the quadratic check, if the join did
+  not check every incoming name against every bone again (it does: measured dearer than
+  ``edit_bones.new``, 16,000 bones 9.3 s against 5.3 s);
 * ``vertex_groups.new``: n groups on a vertex-only mesh object;
+* ``vertex_groups.new8``: the n groups spread over 8 objects (TreeGen's mesh parts,
+  blender/build.py PART_BONES): an eighth of the quadratic cost;
 * ``fcurves.new``: 4 n curves (a quaternion per bone) in a slotted channelbag (4.4+) or on
   the action (4.2), no groups, no keys;
 * ``fcurves.new+groups``: the same curves, each bone's four filed under a channel group
@@ -42,14 +49,19 @@ def fresh():
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
-def edit_bones(n: int) -> float:
-    arm = bpy.data.armatures.new("A")
-    ob = bpy.data.objects.new("A", arm)
+def _edit_armature(name: str):
+    arm = bpy.data.armatures.new(name)
+    ob = bpy.data.objects.new(name, arm)
     bpy.context.collection.objects.link(ob)
     bpy.context.view_layer.objects.active = ob
     bpy.ops.object.mode_set(mode='EDIT')
+    return ob
+
+
+def edit_bones(n: int) -> float:
+    ob = _edit_armature("A")
     names = [f"Branch_{i}" for i in range(n)]
-    eb = arm.edit_bones
+    eb = ob.data.edit_bones
     t0 = perf()
     for name in names:
         eb.new(name)
@@ -58,16 +70,37 @@ def edit_bones(n: int) -> float:
     return t
 
 
-def vertex_groups(n: int) -> float:
-    me = bpy.data.meshes.new("M")
-    me.vertices.add(10 * n)
-    ob = bpy.data.objects.new("M", me)
+def edit_bones_joined(n: int, parts: int = 8) -> float:
     names = [f"Branch_{i}" for i in range(n)]
-    groups = ob.vertex_groups
     t0 = perf()
-    for name in names:
-        groups.new(name=name)
-    return perf() - t0
+    obs = []
+    for j in range(parts):
+        ob = _edit_armature(f"A{j}")
+        for name in names[j * n // parts:(j + 1) * n // parts]:
+            ob.data.edit_bones.new(name).tail = (0.0, 0.0, 1.0)
+        bpy.ops.object.mode_set(mode='OBJECT')
+        obs.append(ob)
+    with bpy.context.temp_override(active_object=obs[0], selected_editable_objects=obs):
+        bpy.ops.object.join()
+    t = perf() - t0
+    if len(obs[0].data.bones) != n:
+        raise RuntimeError("edit_bones.join8: bones were lost in the join")
+    return t
+
+
+def vertex_groups(n: int, parts: int = 1) -> float:
+    names = [f"Branch_{i}" for i in range(n)]
+    t = 0.0
+    for j in range(parts):
+        me = bpy.data.meshes.new("M")
+        me.vertices.add(10 * n // parts)
+        ob = bpy.data.objects.new("M", me)
+        groups = ob.vertex_groups
+        t0 = perf()
+        for name in names[j * n // parts:(j + 1) * n // parts]:
+            groups.new(name=name)
+        t += perf() - t0
+    return t
 
 
 def _curves_container():
@@ -121,7 +154,9 @@ def fcurves(n: int, *, groups=False, keys=0, keys_after=False) -> float:
 
 CALLS = {
     "edit_bones.new": (edit_bones, 1),
+    "edit_bones.join8": (edit_bones_joined, 1),
     "vertex_groups.new": (vertex_groups, 1),
+    "vertex_groups.new8": (lambda n: vertex_groups(n, parts=8), 1),
     "fcurves.new": (lambda n: fcurves(n), 4),
     "fcurves.new+groups": (lambda n: fcurves(n, groups=True), 4),
     "fcurves.new+keys": (lambda n: fcurves(n, keys=20), 4),

@@ -42,7 +42,11 @@ Per sample (one seed = one sample) it measures:
   channelbag on 4.4+) and ``floor_total``: the quaternion layout's floor. The route the
   builder takes, one axis-angle angle curve per bone, has its own floor: ``floor_keys_angle``
   (1 fcurves.new per bone, then the same keys) and ``floor_total_angle`` (``floor_total``
-  with ``floor_keys_angle`` for ``floor_keys``). The floor runs first, in a clean scene.
+  with ``floor_keys_angle`` for ``floor_keys``). A tree over ``build.PART_BONES`` bones is
+  built as several mesh objects, each with its own bones' vertex groups: ``floor_vgroups_parts``
+  (vertex_groups.new per bone on that many objects of those sizes; ``floor_vgroups`` when the
+  tree is one object) and ``floor_total_route``, the builder's route (``floor_total_angle``
+  with ``floor_vgroups_parts`` for ``floor_vgroups``). The floor runs first, in a clean scene.
 
 ``out/bench.json`` is a list with one object per workload::
 
@@ -54,6 +58,7 @@ Per sample (one seed = one sample) it measures:
                             "per_node_median"}, ...}                       (seconds),
      "ratio_over_floor": {"median", "min", "max", "n"}        (op_total / floor_total),
      "ratio_over_angle_floor": {...}                    (op_total / floor_total_angle),
+     "ratio_over_route_floor": {...}                    (op_total / floor_total_route),
      "blender_ratio_over_floor": {...}           ((op_total - op_core) / floor_total),
      "targets": [{"name", "limit", "value", "met"}, ...],
      "scaling_vs": {...} (W-huge only: per-node cost over W-large's, per stage)}
@@ -86,6 +91,7 @@ import numpy as np  # noqa: E402
 
 import treegen_addon  # noqa: E402
 from treegen_addon import export  # noqa: E402
+from treegen_addon.blender import build, mesh as blender_mesh  # noqa: E402
 from treegen_addon.core import growth, mesh as core_mesh, skeleton, wind  # noqa: E402
 from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
 
@@ -121,9 +127,11 @@ TARGETS = [
     ("W-large", "one wind frame median <= 25 ms", "wind_frame", 0.025),
     ("W-large", "glb export median <= 3 s", "export_glb", 3.0),
     ("W-large", "operator within 1.5x of the floor", "ratio", 1.5),
+    ("W-huge", "operator <= 200 s", "op_total", 200.0),
 ]
 OP_STAGES = ("op_core", "op_armature", "op_mesh", "op_materials", "op_action", "op_modifier")
 WIND_ALTERNATIONS = 6
+RATIOS = ("ratio", "blender_ratio", "ratio_angle", "ratio_route")
 
 
 # --- statistics -------------------------------------------------------------------------------
@@ -341,15 +349,17 @@ def tree_objects():
 
 # --- wind frame -------------------------------------------------------------------------------
 
-def run_wind_frame(arm, mesh_ob) -> dict:
-    """One frame change through the depsgraph, alternating between two mid-loop frames."""
+def run_wind_frame(arm, mesh_obs) -> dict:
+    """One frame change through the depsgraph, alternating between two mid-loop frames, and
+    the deformed positions of every mesh object of the tree read back."""
     scene = bpy.context.scene
     action = arm.animation_data.action
     start, end = int(action.frame_range[0]), int(action.frame_range[1])
     length = max(2, end - start)
     frames = (start + length // 2, start + length // 4)
-    n = len(mesh_ob.data.vertices)
-    pos = {f: np.empty(n * 3, np.float32) for f in frames}
+    sizes = [len(ob.data.vertices) * 3 for ob in mesh_obs]
+    ends = np.cumsum(sizes).tolist()
+    pos = {f: np.empty(ends[-1], np.float32) for f in frames}
     scene.frame_set(frames[1])  # warm: the first evaluation builds the depsgraph
     set_times, read_times = [], []
     for i in range(WIND_ALTERNATIONS):
@@ -357,10 +367,12 @@ def run_wind_frame(arm, mesh_ob) -> dict:
         t0 = perf()
         scene.frame_set(frame)
         t1 = perf()
-        ev = mesh_ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
-        me = ev.to_mesh()
-        me.attributes["position"].data.foreach_get("vector", pos[frame])
-        ev.to_mesh_clear()
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        for ob, size, stop in zip(mesh_obs, sizes, ends):
+            ev = ob.evaluated_get(depsgraph)
+            me = ev.to_mesh()
+            me.attributes["position"].data.foreach_get("vector", pos[frame][stop - size:stop])
+            ev.to_mesh_clear()
         t2 = perf()
         set_times.append(t1 - t0)
         read_times.append(t2 - t1)
@@ -457,6 +469,35 @@ def floor_weights(n_verts: int, n_bones: int) -> tuple[float, float]:
     return t1 - t0, t2 - t1
 
 
+def floor_vgroups_parts(bone_counts: list) -> float:
+    """vertex_groups.new per bone, spread over one mesh object per entry of ``bone_counts``."""
+    total = 0.0
+    for part, n_bones in enumerate(bone_counts):
+        me = bpy.data.meshes.new("floor_part")
+        ob = bpy.data.objects.new("floor_part", me)
+        names = [f"Branch_{part}_{i}" for i in range(n_bones)]
+        t0 = perf()
+        groups = ob.vertex_groups
+        for name in names:
+            groups.new(name=name)
+        total += perf() - t0
+        bpy.data.objects.remove(ob)
+        bpy.data.meshes.remove(me)
+    return total
+
+
+def part_bone_counts(arrays, n_bones: int) -> list:
+    """The bones of each mesh object the builder makes (blender/build.py PART_BONES)."""
+    if n_bones <= build.PART_BONES:
+        return [n_bones]
+    counts = []
+    for first, stop in blender_mesh.branch_runs(arrays, build.PART_BONES):
+        v0 = arrays.branch_vertex_range[first, 0]
+        v1 = arrays.branch_vertex_range[stop - 1].sum()
+        counts.append(len(np.unique(arrays.vertex_bone[v0:v1])))
+    return counts
+
+
 def floor_keys(n_bones: int, n_keys: int, path="rotation_quaternion", indices=range(4)) -> float:
     co = np.empty((n_keys, 2), np.float32)
     co[:, 0] = np.arange(n_keys, dtype=np.float32) * 12 + 1
@@ -494,6 +535,12 @@ def run_floor(model, counts) -> dict:
     # The axis-angle route: one angle curve per bone (the axis is a pose-bone property).
     t["floor_keys_angle"] = floor_keys(n_bones, n_keys, "rotation_axis_angle", (0,)) if n_keys else 0.0
     t["floor_total_angle"] = t["floor_total"] - t["floor_keys"] + t["floor_keys_angle"]
+    # The route taken: axis-angle keys, and the vertex groups spread over the mesh's parts.
+    parts = part_bone_counts(arrays, n_bones)
+    t["floor_vgroups_parts"] = (t["floor_vgroups"] if len(parts) == 1
+                                else floor_vgroups_parts(parts))
+    t["floor_total_route"] = (t["floor_total_angle"] - t["floor_vgroups"]
+                              + t["floor_vgroups_parts"])
     return t
 
 
@@ -518,7 +565,7 @@ def run_sample(workload: str, seed: int, tmp: str, *, warm: bool, export: bool,
         info["missing_probes"] = missing
         arm, meshes = tree_objects()
         if model["wind"] is not None and meshes:
-            times.update(run_wind_frame(arm, meshes[0]))
+            times.update(run_wind_frame(arm, meshes))
         if export:
             ex_t, size = run_export(arm, tmp)
             times.update(ex_t)
@@ -530,6 +577,7 @@ def run_sample(workload: str, seed: int, tmp: str, *, warm: bool, export: bool,
             times["op_warm_materials"] = warm_t.get("op_materials", 0.0)
         times["ratio"] = times["op_total"] / times["floor_total"]
         times["ratio_angle"] = times["op_total"] / times["floor_total_angle"]
+        times["ratio_route"] = times["op_total"] / times["floor_total_route"]
         times["blender_ratio"] = ((times["op_total"] - times.get("op_core", 0.0))
                                   / times["floor_total"])
     del model
@@ -537,7 +585,8 @@ def run_sample(workload: str, seed: int, tmp: str, *, warm: bool, export: bool,
            f"verts {counts['vertices']}: core {times['core_total']:.3f} s")
     if not core_only:
         msg += (f", op {times['op_total']:.3f} s, floor {times['floor_total']:.3f} s "
-                f"(axis-angle {times['floor_total_angle']:.3f} s), ratio {times['ratio']:.2f}")
+                f"(axis-angle {times['floor_total_angle']:.3f} s, route "
+                f"{times['floor_total_route']:.3f} s), ratio {times['ratio']:.2f}")
         if "export_glb" in times:
             msg += f", glb {times['export_glb']:.2f} s"
     log(msg)
@@ -574,7 +623,7 @@ def aggregate(workload: str, samples: list) -> dict:
     stage_names = []
     for s in samples:
         for k in s["times"]:
-            if k not in stage_names and k not in ("ratio", "blender_ratio", "ratio_angle"):
+            if k not in stage_names and k not in RATIOS:
                 stage_names.append(k)
     stages = {}
     for name in stage_names:
@@ -601,6 +650,8 @@ def aggregate(workload: str, samples: list) -> dict:
                                             if "blender_ratio" in s["times"]),
         "ratio_over_angle_floor": summary(s["times"]["ratio_angle"] for s in samples
                                           if "ratio_angle" in s["times"]),
+        "ratio_over_route_floor": summary(s["times"]["ratio_route"] for s in samples
+                                          if "ratio_route" in s["times"]),
         "info": {k: v for s in samples for k, v in s["info"].items()},
     }
     out["targets"] = targets_for(out)
@@ -646,7 +697,7 @@ TABLE_ORDER = [
     "op_warm_materials",
     "wind_frame_set", "wind_frame_read", "wind_frame", "export_glb",
     "floor_mesh", "floor_bones", "floor_vgroups", "floor_weights", "floor_keys", "floor_total",
-    "floor_keys_angle", "floor_total_angle",
+    "floor_keys_angle", "floor_total_angle", "floor_vgroups_parts", "floor_total_route",
 ]
 
 
@@ -685,6 +736,10 @@ def table(entry: dict, scale: dict | None = None) -> str:
     if a is not None:
         lines.append(f"operator / axis-angle floor: median {a['median']:.2f}x (min "
                      f"{a['min']:.2f}, max {a['max']:.2f})")
+    a = entry.get("ratio_over_route_floor")
+    if a is not None:
+        lines.append(f"operator / route floor (axis-angle keys, groups in mesh parts): median "
+                     f"{a['median']:.2f}x (min {a['min']:.2f}, max {a['max']:.2f})")
     for t in entry["targets"]:
         value = f"{t['value']:.2f}x" if t["name"].endswith("floor") else fmt(t["value"]).strip()
         lines.append(f"target {t['name']}: {value} -> {'MET' if t['met'] else 'MISSED'}")

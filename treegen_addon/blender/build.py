@@ -28,6 +28,12 @@ GROUPED_BONES_LIMIT = 500
 # The wind's layout: one angle curve per bone about the bone's constant sway axis (a quarter
 # of the quaternion layout's curves; see blender/animation.py).
 WIND_ROTATION = 'AXIS_ANGLE'
+# A tree with more bones than this gets its (single, full-detail) mesh as several objects,
+# Tree_Mesh, Tree_Mesh_2, ..., of whole branches and at most this many bones each: Blender's
+# vertex-group creation is quadratic in the groups of one object (W-huge, 62,000 bones: the
+# weights took 144 s in one object, 8 s in eight; see blender/mesh.py branch_runs). Trees up to this size, levels of
+# detail and one-object-per-branch trees are not split.
+PART_BONES = 8192
 
 
 class Ledger:
@@ -190,16 +196,27 @@ def _write_impostor(arm_ob, model, reuse, reused, collections, ledger):
 
 
 def _parts(model):
-    """(object name, part key, arrays) for each mesh object the tree needs: one mesh, or
-    levels of detail named as Unity's LOD groups expect, or one object per branch."""
+    """(object name, part key, arrays) for each mesh object the tree needs: one mesh (in
+    parts for a very large tree, PART_BONES), or levels of detail named as Unity's LOD
+    groups expect, or one object per branch."""
     if model.params.one_object_per_branch:
         for b, uid in enumerate(model.branches.begin.tolist()):
             yield f"Mesh_{uid}", ("branch", uid), mesh.mesh_subset(model.mesh, b)
     elif model.lods or model.params.impostor:   # the impostor comes last (_write_impostor)
         for level, arrays in enumerate([model.mesh] + model.lods):
             yield f"Tree_LOD{level}", ("lod", level), mesh.mesh_whole(arrays)
+    elif len(model.bones) > PART_BONES:
+        runs = mesh.branch_runs(model.mesh, PART_BONES)
+        for i, (first, stop) in enumerate(runs):
+            yield part_name(i), ("mesh", i), mesh.mesh_branches(model.mesh, first, stop)
     else:
-        yield "Tree_Mesh", ("mesh", 0), mesh.mesh_whole(model.mesh)
+        yield part_name(0), ("mesh", 0), mesh.mesh_whole(model.mesh)
+
+
+def part_name(index: int) -> str:
+    """The name of the ``index``-th (0-based) part of a tree's mesh: Tree_Mesh, Tree_Mesh_2,
+    Tree_Mesh_3, ..."""
+    return "Tree_Mesh" if index == 0 else f"Tree_Mesh_{index + 1}"
 
 
 def _textures(params) -> tuple[str, str]:

@@ -20,15 +20,48 @@ UV_NAME = "UVMap"
 
 
 def mesh_subset(arrays: MeshArrays, branch: int) -> dict:
-    """One branch's vertices and faces, re-indexed from 0 (a branch's faces only use its
-    own vertices)."""
-    v0, vn = arrays.branch_vertex_range[branch]
-    f0, fn = arrays.branch_face_range[branch]
-    return _part(arrays, slice(v0, v0 + vn), slice(f0, f0 + fn), v0)
+    """One branch's vertices and faces, re-indexed from 0."""
+    return mesh_branches(arrays, branch, branch + 1)
+
+
+def mesh_branches(arrays: MeshArrays, first: int, stop: int) -> dict:
+    """Branches ``first`` .. ``stop - 1``: their vertices and faces, re-indexed from 0. The
+    arrays hold each branch's vertices and faces in one run, branch after branch, and a
+    branch's faces only use its own vertices, so a run of branches is two slices."""
+    v0 = int(arrays.branch_vertex_range[first, 0])
+    f0 = int(arrays.branch_face_range[first, 0])
+    v1 = int(np.sum(arrays.branch_vertex_range[stop - 1]))
+    f1 = int(np.sum(arrays.branch_face_range[stop - 1]))
+    return _part(arrays, slice(v0, v1), slice(f0, f1), v0)
 
 
 def mesh_whole(arrays: MeshArrays) -> dict:
     return _part(arrays, slice(None), slice(None), 0)
+
+
+def branch_runs(arrays: MeshArrays, max_bones: int) -> list[tuple[int, int]]:
+    """The branches cut into consecutive runs (first, stop) of at most ``max_bones`` bones
+    each (a single branch with more bones is a run of its own); one run when the whole tree
+    has no more. A branch's vertices are bound to the branch's own bones and no bone
+    belongs to two branches, so a run's bone count is the sum of its branches' counts
+    (smooth joints add, where a branch starts, the parent branch's bone on top).
+
+    Why: each mesh object holds its own vertex groups, and ``vertex_groups.new`` is
+    quadratic in the groups of one object (it checks the name against every group), so a
+    tree of n bones written as n / max_bones objects costs about n * max_bones, not n^2."""
+    n_branches = len(arrays.branch_vertex_range)
+    first_vertex = np.unique(arrays.vertex_bone, return_index=True)[1]
+    branch_of_bone = np.searchsorted(arrays.branch_vertex_range[:, 0], first_vertex,
+                                     side="right") - 1
+    bones = np.bincount(branch_of_bone, minlength=n_branches).tolist()
+    runs, first, total = [], 0, 0
+    for b, n in enumerate(bones):
+        if total and total + n > max_bones:
+            runs.append((first, b))
+            first, total = b, 0
+        total += n
+    runs.append((first, n_branches))
+    return runs
 
 
 def _part(a: MeshArrays, vs: slice, fs: slice, v0: int) -> dict:
