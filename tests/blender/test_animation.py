@@ -296,10 +296,12 @@ def test_keys_ignore_the_users_preferences_for_new_keys(rig, rotation):
         action = write_wind_action(ob, BONES, times, quats, fps=FPS, rotation=rotation)
     finally:
         edit.keyframe_new_interpolation_type, edit.keyframe_new_handle_type = saved
+    # The angle curves' handles are placed by TreeGen (FREE), the quaternions' by Blender.
+    handles = 'FREE' if rotation == 'AXIS_ANGLE' else 'AUTO_CLAMPED'
     for fc in action_fcurves(action, ob):
         assert {k.interpolation for k in fc.keyframe_points} == {'BEZIER'}
-        assert {k.handle_left_type for k in fc.keyframe_points} == {'AUTO_CLAMPED'}
-        assert {k.handle_right_type for k in fc.keyframe_points} == {'AUTO_CLAMPED'}
+        assert {k.handle_left_type for k in fc.keyframe_points} == {handles}
+        assert {k.handle_right_type for k in fc.keyframe_points} == {handles}
 
 
 def test_axis_angle_layout_is_one_angle_curve_per_bone_posed_as_the_quaternions(rig):
@@ -320,3 +322,80 @@ def test_axis_angle_layout_is_one_angle_curve_per_bone_posed_as_the_quaternions(
             got = ob.pose.bones[bone].matrix_basis.to_quaternion()
             assert got.rotation_difference(Quaternion(quats[b, k])).angle < 1e-5
     assert animation.read_angle_keys(ob) is not None
+
+
+# --- The angle curves' handles: the quaternion curves' motion between keys -----------------
+
+def pose_matrices_at(scene, ob, frames) -> np.ndarray:
+    """(F, B, 16) armature-space pose matrices at ``frames`` (fractional allowed)."""
+    out = []
+    for frame in frames:
+        scene.frame_set(int(math.floor(frame)), subframe=frame - math.floor(frame))
+        m = np.empty(len(ob.pose.bones) * 16, np.float32)
+        ob.pose.bones.foreach_get("matrix", m)
+        out.append(m.reshape(-1, 16))
+    return np.array(out, np.float64)
+
+
+def handle_heights(action, ob) -> np.ndarray:
+    out = []
+    for fc in action_fcurves(action, ob):
+        for prop in ("handle_left", "handle_right"):
+            h = np.empty(2 * len(fc.keyframe_points), np.float32)
+            fc.keyframe_points.foreach_get(prop, h)
+            out.append(h)
+    return np.array(out)
+
+
+def test_angle_curves_turn_the_bones_as_the_quaternion_curves_did_between_keys(rig):
+    """A sway of up to 0.2 rad with up to 0.14 rad between keys (W-large's tree: 0.08): the
+    angle curve with TreeGen's handles poses the bones as the four quaternion curves did, at
+    whole frames, subframes and past the loop point; the same angle keys with Blender's
+    automatic handles miss by ten times more. (The fit's remainder grows with the cube of
+    the turn between keys: 3.7e-5 at 0.4 rad.)"""
+    scene, ob = rig
+    times, quats = sway(len(BONES), amplitude=0.1)
+    frames = np.concatenate([np.arange(1.0, 62.0), np.arange(1.0, 62.0) + 0.37])
+    action = write_wind_action(ob, BONES, times, quats, fps=FPS, rotation='QUATERNION')
+    expected = pose_matrices_at(scene, ob, frames)
+    write_wind_action(ob, BONES, times, quats, fps=FPS, action=action, rotation='AXIS_ANGLE')
+    fitted = np.abs(pose_matrices_at(scene, ob, frames) - expected).max()
+    assert fitted < 3e-6
+    for fc in action_fcurves(action, ob):
+        for key in fc.keyframe_points:
+            key.handle_left_type = key.handle_right_type = 'AUTO_CLAMPED'
+        fc.update()
+    automatic = np.abs(pose_matrices_at(scene, ob, frames) - expected).max()
+    assert automatic > 10 * fitted and automatic > 1e-5
+
+
+def test_looping_curve_handles_are_the_handles_blender_gives_looping_curves(rig):
+    _, ob = rig
+    times, quats = sway(len(BONES), amplitude=0.6)
+    action = write_wind_action(ob, BONES, times, quats, fps=FPS, rotation='QUATERNION')
+    curves = action_fcurves(action, ob)
+    rows = np.array([keys_of(fc)[:, 1] for fc in curves])
+    left, right = animation.looping_curve_handles(1 + times * FPS, rows)
+    for fc, l, r in zip(curves, left, right):
+        for prop, expected in (("handle_left", l), ("handle_right", r)):
+            h = np.empty(2 * len(fc.keyframe_points), np.float32)
+            fc.keyframe_points.foreach_get(prop, h)
+            np.testing.assert_array_equal(h[1::2], expected.astype(np.float32))
+
+
+def test_angle_handles_do_not_depend_on_the_preferences(rig):
+    """Same keys, same curve, whatever the preferences give new curves (auto smoothing) and
+    new keys (handle type): the tree is deterministic."""
+    _, ob = rig
+    times, quats = sway(len(BONES), amplitude=0.6)
+    action = write_wind_action(ob, BONES, times, quats, fps=FPS, rotation='AXIS_ANGLE')
+    default = handle_heights(action, ob)
+    edit = bpy.context.preferences.edit
+    saved = edit.fcurve_new_auto_smoothing, edit.keyframe_new_handle_type
+    edit.fcurve_new_auto_smoothing, edit.keyframe_new_handle_type = 'NONE', 'VECTOR'
+    try:
+        write_wind_action(ob, BONES, times, quats, fps=FPS, action=action,
+                          rotation='AXIS_ANGLE')
+    finally:
+        edit.fcurve_new_auto_smoothing, edit.keyframe_new_handle_type = saved
+    np.testing.assert_array_equal(handle_heights(action, ob), default)

@@ -173,7 +173,9 @@ def test_angle_curves_move_the_tree_as_the_quaternion_curves_did(scene):
     for frame, expected in zip(frames, angle_layout):
         set_frame(frame)
         worst = max(worst, float(np.abs(pose_matrices(arm_ob) - expected).max()))
-    assert worst < POSE_TOLERANCE
+    # Float32 noise: the angle curves' handles reproduce the quaternion curves' motion
+    # between keys (blender/fcurve_bezier.py).
+    assert worst < 2e-6
     # and the tree really sways in between
     set_frame(first + (last - first) / 3)
     assert np.abs(pose_matrices(arm_ob) - angle_layout[0]).max() > 1e-2

@@ -9,12 +9,18 @@ animated channel per bone carries it. Two layouts (``rotation=``):
   of the curves of the quaternion layout - and F-curve creation is quadratic (below).
 * ``'QUATERNION'``: four F-curves ``pose.bones["<name>"].rotation_quaternion`` (w, x, y, z).
 
-Both key the same seed keys at the same frames with the same (auto-clamped Bezier or linear)
-interpolation; between keys they differ only by interpolating the angle rather than the
-quaternion components (measured on W-large seed 1, 4,642 bones, every frame and a subframe
-of the loop: armature-space pose matrices differ by at most 1.0e-5, 7e-6 in the rotation
-part; a 19-iteration tree in the tests: below 1e-5). Curves are grouped under the bone's name as Blender's
-own keying does. Keys go in with ``keyframe_points.add`` + ``foreach_set``; each curve gets a
+Both key the same seed keys at the same frames, Bezier (looping) or linear. The quaternion
+layout's Bezier handles are Blender's own (auto-clamped, its default smoothing); the angle
+curves get FREE handles placed so that between keys the bone turns as the four quaternion
+curves turned it (``blender/fcurve_bezier.py``; Blender computes the quaternion curves'
+handles on one scratch curve, :func:`looping_curve_handles`). Measured on W-large seed 1,
+4,642 bones, every frame and a subframe of the loop: armature-space pose matrices of the two
+layouts differ by at most 3.8e-6, 6.6e-7 in the rotation part - float32 noise, the same as
+at the keys themselves (with Blender's automatic handles on the angle: 1.0e-5 and 7.1e-6).
+Because the handles are FREE, moving a wind key in the Graph Editor leaves its handles as
+they are; set them to Auto Clamped (V) to let Blender smooth an edited curve. Linear keys
+differ by the angle's straight line against the components' (slerp against nlerp). Curves
+are grouped under the bone's name as Blender's own keying does. Keys go in with ``keyframe_points.add`` + ``foreach_set``; each curve gets a
 CYCLES modifier so the sway loops forever, and the action is marked cyclic over one loop so
 exporters sample one period. Blender's glTF exporter samples axis-angle bones every frame
 (correct, larger); the command line's glTF writer (``export.py``) writes quaternion keys
@@ -53,6 +59,8 @@ import math
 
 import bpy
 import numpy as np
+
+from . import fcurve_bezier
 
 ROTATION_PATH = 'pose.bones["{}"].rotation_quaternion'
 AXIS_ANGLE_PATH = 'pose.bones["{}"].rotation_axis_angle'
@@ -212,25 +220,28 @@ def _enum_value(struct, prop: str, identifier: str) -> int:
 
 
 class _KeyFill:
-    """Per-curve constant arrays for the bulk keyframe fill, built once per write."""
+    """Per-curve constant arrays for the bulk keyframe fill, built once per write.
+    ``handle_type``: AUTO_CLAMPED (Blender places the handles) or FREE (``fill`` is given
+    them)."""
 
-    def __init__(self, key_count: int, interpolation: str):
+    def __init__(self, key_count: int, interpolation: str, handle_type: str = 'AUTO_CLAMPED'):
         self.count = key_count
         # add() gives new keys the user's preferred interpolation and handle type; when those
         # are what we want, setting them again is skipped (3 of 7 calls per curve: W-large
         # 37 -> 27 ms of CPU for 3,593 curves).
         edit = bpy.context.preferences.edit
         self.preset = (edit.keyframe_new_interpolation_type == interpolation
-                       and edit.keyframe_new_handle_type == 'AUTO_CLAMPED')
+                       and edit.keyframe_new_handle_type == handle_type)
         # Keyframe enums are C chars: uint8 matches, as in Blender's own FBX importer.
         self.interpolation = np.full(
             key_count, _enum_value(bpy.types.Keyframe, "interpolation", interpolation), np.uint8)
         self.handle = np.full(
-            key_count, _enum_value(bpy.types.Keyframe, "handle_left_type", "AUTO_CLAMPED"),
+            key_count, _enum_value(bpy.types.Keyframe, "handle_left_type", handle_type),
             np.uint8)
 
-    def fill(self, fcurve, co: np.ndarray) -> None:
-        """Write one curve's keys and make it loop."""
+    def fill(self, fcurve, co: np.ndarray, handles=None) -> None:
+        """Write one curve's keys and make it loop. ``handles``: (left, right) flat
+        float32 (frame, value) pairs for FREE handles."""
         points = fcurve.keyframe_points
         points.add(self.count)
         points.foreach_set("co", co)
@@ -239,11 +250,72 @@ class _KeyFill:
             points.foreach_set("interpolation", self.interpolation)
             points.foreach_set("handle_left_type", self.handle)
             points.foreach_set("handle_right_type", self.handle)
+        if handles is not None:
+            points.foreach_set("handle_left", handles[0])
+            points.foreach_set("handle_right", handles[1])
         # With a CYCLES modifier as the first modifier, Blender computes the auto handles of
         # the first and last key from their neighbours across the seam, so the loop point is
         # as smooth as the rest; update() then sorts the keys and settles every handle.
         fcurve.modifiers.new('CYCLES')
         fcurve.update()
+
+
+# --- Handles of looping curves, from Blender -----------------------------------------------
+
+def looping_curve_handles(frames, rows):
+    """The handle heights (left, right), each (R, K), that Blender gives looping
+    auto-clamped Bezier curves keyed with ``rows`` (R, K) at ``frames`` (the last key equal
+    to the first; a CYCLES modifier, as the wind's curves have; Blender's default smoothing,
+    Continuous Acceleration, whatever the preferences say). Blender's smoothing couples
+    every key of a curve and wraps around a cyclic one, so Blender computes them: one scratch
+    curve, refilled with each distinct row in turn (a tree's bones sway in only a few
+    distinct ways - W-large: 36 rows for 4,642 bones)."""
+    rows = np.ascontiguousarray(rows, np.float32)
+    # Distinct rows by their bytes (a dict: np.unique(axis=0) sorts, 8x slower here).
+    first = {}
+    inverse = np.array([first.setdefault(row.tobytes(), r) for r, row in enumerate(rows)])
+    order = np.array(sorted(set(first.values())))
+    distinct = rows[order]
+    inverse = np.searchsorted(order, inverse)
+    K = rows.shape[1]
+    co = np.empty((K, 2), np.float32)
+    co[:, 0] = frames
+    flat = co.ravel()
+    left = np.empty((len(distinct), 2 * K), np.float32)
+    right = np.empty((len(distinct), 2 * K), np.float32)
+    action = bpy.data.actions.new("TreeGen_scratch")
+    try:
+        fcurve = _scratch_curve(action)
+        # Blender's defaults, whatever the preferences gave the new curve and keys.
+        fcurve.auto_smoothing = 'CONT_ACCEL'
+        points = fcurve.keyframe_points
+        points.add(K)
+        auto_clamped = np.full(K, _enum_value(bpy.types.Keyframe, "handle_left_type",
+                                              'AUTO_CLAMPED'), np.uint8)
+        points.foreach_set("handle_left_type", auto_clamped)
+        points.foreach_set("handle_right_type", auto_clamped)
+        points.foreach_set("interpolation", np.full(
+            K, _enum_value(bpy.types.Keyframe, "interpolation", 'BEZIER'), np.uint8))
+        fcurve.modifiers.new('CYCLES')
+        for r, values in enumerate(distinct):
+            co[:, 1] = values
+            points.foreach_set("co", flat)
+            fcurve.update()
+            points.foreach_get("handle_left", left[r])
+            points.foreach_get("handle_right", right[r])
+    finally:
+        bpy.data.actions.remove(action)
+    return (left[:, 1::2].astype(np.float64)[inverse],
+            right[:, 1::2].astype(np.float64)[inverse])
+
+
+def _scratch_curve(action):
+    """One F-curve in ``action``, on any Blender version."""
+    if not uses_slotted_actions():
+        return action.fcurves.new("location", index=0)
+    slot = action.slots.new(id_type='OBJECT', name="scratch")
+    strip = action.layers.new("Layer").strips.new(type='KEYFRAME')
+    return strip.channelbag(slot, ensure=True).fcurves.new("location", index=0)
 
 
 # --- Curve containers, per version ---------------------------------------------------------
@@ -351,10 +423,21 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
     times, quats = _checked_arrays(bone_names, times_seconds, quaternions, fps)
     pose_bones = _pose_bones(arm_obj, bone_names)
     frames = key_frames(times, fps, frame_start)
+    handles = None
     if rotation == 'AXIS_ANGLE':
         bone_axes, angles = sway_axes_and_angles(quats, axes)
         co = _key_coordinates(frames, angles[..., None])
         channels = (AXIS_ANGLE_PATH, (0,))
+        if interpolation == 'BEZIER':
+            # The quaternion layout's curves: w, and the axis times s (the vector part's
+            # length along the axis), whose handles are the axis times s's handles.
+            q = hemisphere_continuous(quats)
+            w, s = q[..., 0], np.einsum("bki,bi->bk", q[..., 1:], bone_axes)
+            left, right = fcurve_bezier.angle_handles(
+                frames, angles, w, s, looping_curve_handles(frames, w),
+                looping_curve_handles(frames, s))
+            handles = (left.astype(np.float32).reshape(len(left), -1),
+                       right.astype(np.float32).reshape(len(right), -1))
     else:
         co = _key_coordinates(frames, hemisphere_continuous(quats))
         channels = (ROTATION_PATH, (0, 1, 2, 3))
@@ -368,10 +451,11 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
     # key arrays allocated in between, those scans miss the cache (4.2: 2.3x slower at
     # 2,000 bones).
     curves = [new_curves(bone_name) for bone_name in bone_names]
-    keys = _KeyFill(len(times), interpolation)
+    keys = _KeyFill(len(times), interpolation, 'AUTO_CLAMPED' if handles is None else 'FREE')
     for b, bone_curves in enumerate(curves):
         for i, fcurve in enumerate(bone_curves):
-            keys.fill(fcurve, co[b, i])
+            keys.fill(fcurve, co[b, i], None if handles is None else (handles[0][b],
+                                                                      handles[1][b]))
 
     for b, pose_bone in enumerate(pose_bones):
         pose_bone.rotation_mode = rotation
