@@ -399,3 +399,28 @@ def test_angle_handles_do_not_depend_on_the_preferences(rig):
     finally:
         edit.fcurve_new_auto_smoothing, edit.keyframe_new_handle_type = saved
     np.testing.assert_array_equal(handle_heights(action, ob), default)
+
+
+# Recorded under bpy 5.0.1 and checked under every supported version (both venvs run it):
+# Blender's smoothing and TreeGen's fit give the same bits on 4.2 and 5.0.
+ANGLE_HANDLES_SHA256 = "ae246d239e36a68b"
+
+
+def test_angle_handles_are_the_same_bits_on_every_blender_version():
+    import hashlib
+    from treegen_addon.blender import fcurve_bezier
+    from treegen_addon.core import build_tree
+    from treegen_addon.core.params import TreeGrowthProperties
+    from treegen_addon.core.wind import rest_space_axes
+    model = build_tree(TreeGrowthProperties(max_iteration_count=30, two_split_chance=40.0))
+    frames = animation.key_frames(model.wind.times, 24.0, 1)
+    q = animation.hemisphere_continuous(model.wind.quaternions)
+    axes, angles = animation.sway_axes_and_angles(q, rest_space_axes(model.bones,
+                                                                      model.wind.axis))
+    w, s = q[..., 0], np.einsum("bki,bi->bk", q[..., 1:], axes)
+    left, right = fcurve_bezier.angle_handles(
+        frames, angles, w, s, animation.looping_curve_handles(frames, w),
+        animation.looping_curve_handles(frames, s))
+    digest = hashlib.sha256(left.astype(np.float32).tobytes()
+                            + right.astype(np.float32).tobytes()).hexdigest()
+    assert digest[:16] == ANGLE_HANDLES_SHA256
