@@ -20,9 +20,10 @@ at the keys themselves (with Blender's automatic handles on the angle: 1.0e-5 an
 Because the handles are FREE, moving a wind key in the Graph Editor leaves its handles as
 they are; set them to Auto Clamped (V) to let Blender smooth an edited curve. Linear keys
 differ by the angle's straight line against the components' (slerp against nlerp). Curves
-are grouped under the bone's name as Blender's own keying does. Keys go in with ``keyframe_points.add`` + ``foreach_set``; each curve gets a
-CYCLES modifier so the sway loops forever, and the action is marked cyclic over one loop so
-exporters sample one period. Blender's glTF exporter samples axis-angle bones every frame
+are grouped under the bone's name as Blender's own keying does. Keys go in with
+``keyframe_points.add`` + ``foreach_set``; each curve gets a CYCLES modifier so the sway
+loops forever, and the action is marked cyclic over one loop so exporters sample one
+period. Blender's glTF exporter samples axis-angle bones every frame
 (correct, larger); the command line's glTF writer (``export.py``) writes quaternion keys
 itself from the same keys.
 
@@ -230,8 +231,8 @@ class _KeyFill:
         # are what we want, setting them again is skipped (3 of 7 calls per curve: W-large
         # 37 -> 27 ms of CPU for 3,593 curves).
         edit = bpy.context.preferences.edit
-        self.preset = (edit.keyframe_new_interpolation_type == interpolation
-                       and edit.keyframe_new_handle_type == handle_type)
+        self.interpolation_preset = edit.keyframe_new_interpolation_type == interpolation
+        self.handle_preset = edit.keyframe_new_handle_type == handle_type
         # Keyframe enums are C chars: uint8 matches, as in Blender's own FBX importer.
         self.interpolation = np.full(
             key_count, _enum_value(bpy.types.Keyframe, "interpolation", interpolation), np.uint8)
@@ -245,9 +246,10 @@ class _KeyFill:
         points = fcurve.keyframe_points
         points.add(self.count)
         points.foreach_set("co", co)
-        if not self.preset:
-            # add() took the user's preference for new keys, which differs from ours.
+        # add() took the user's preferences for new keys; set ours where they differ.
+        if not self.interpolation_preset:
             points.foreach_set("interpolation", self.interpolation)
+        if not self.handle_preset:
             points.foreach_set("handle_left_type", self.handle)
             points.foreach_set("handle_right_type", self.handle)
         if handles is not None:
@@ -415,9 +417,10 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
 
     With ``action`` given, that action is emptied and refilled (it keeps its name and any
     references to it); otherwise a new action called ``name`` is made. ``interpolation`` is a
-    Keyframe interpolation identifier: BEZIER (auto-clamped, cyclic handles: a smooth sway,
-    seamless at the loop point) or LINEAR (straight segments between keys, as sampled).
-    Returns the action."""
+    Keyframe interpolation identifier: BEZIER (a smooth sway, seamless at the loop point:
+    auto-clamped cyclic handles on the quaternion curves, and on the angle curves FREE
+    handles that turn the bones as those would) or LINEAR (straight segments between keys,
+    as sampled). Returns the action."""
     if rotation not in ROTATIONS:
         raise ValueError(f"rotation must be one of {ROTATIONS}, got {rotation!r}")
     times, quats = _checked_arrays(bone_names, times_seconds, quaternions, fps)

@@ -31,8 +31,8 @@ WIND_ROTATION = 'AXIS_ANGLE'
 # A tree with more bones than this gets its (single, full-detail) mesh as several objects,
 # Tree_Mesh, Tree_Mesh_2, ..., of whole branches and at most this many bones each: Blender's
 # vertex-group creation is quadratic in the groups of one object (W-huge, 62,000 bones: the
-# weights took 144 s in one object, 8 s in eight; see blender/mesh.py branch_runs). Trees up to this size, levels of
-# detail and one-object-per-branch trees are not split.
+# weights took 144 s in one object, 8 s in eight; see blender/mesh.py branch_runs). Levels
+# of detail and one-object-per-branch trees are not split.
 PART_BONES = 8192
 
 
