@@ -264,6 +264,18 @@ class _KeyFill:
 
 # --- Handles of looping curves, from Blender -----------------------------------------------
 
+def distinct_rows(rows: np.ndarray):
+    """(first, inverse): the index of each distinct row's first occurrence, in order, and
+    per row the position of its distinct row in ``first``; rows compare by their float32
+    bytes (as an F-curve stores them). A dict: np.unique(axis=0) sorts, 8x slower here."""
+    rows = np.ascontiguousarray(rows, np.float32)
+    seen = {}
+    owner = np.array([seen.setdefault(row.tobytes(), r) for r, row in enumerate(rows)],
+                     dtype=np.int64)
+    first = np.array(sorted(seen.values()), dtype=np.int64)
+    return first, np.searchsorted(first, owner)
+
+
 def looping_curve_handles(frames, rows):
     """The handle heights (left, right), each (R, K), that Blender gives looping
     auto-clamped Bezier curves keyed with ``rows`` (R, K) at ``frames`` (the last key equal
@@ -273,12 +285,8 @@ def looping_curve_handles(frames, rows):
     curve, refilled with each distinct row in turn (a tree's bones sway in only a few
     distinct ways - W-large: 36 rows for 4,642 bones)."""
     rows = np.ascontiguousarray(rows, np.float32)
-    # Distinct rows by their bytes (a dict: np.unique(axis=0) sorts, 8x slower here).
-    first = {}
-    inverse = np.array([first.setdefault(row.tobytes(), r) for r, row in enumerate(rows)])
-    order = np.array(sorted(set(first.values())))
+    order, inverse = distinct_rows(rows)
     distinct = rows[order]
-    inverse = np.searchsorted(order, inverse)
     K = rows.shape[1]
     co = np.empty((K, 2), np.float32)
     co[:, 0] = frames
@@ -318,6 +326,21 @@ def _scratch_curve(action):
     slot = action.slots.new(id_type='OBJECT', name="scratch")
     strip = action.layers.new("Layer").strips.new(type='KEYFRAME')
     return strip.channelbag(slot, ensure=True).fcurves.new("location", index=0)
+
+
+def _angle_handles(frames, quats, axes, angles):
+    """The angle curves' FREE handles (fcurve_bezier.angle_handles) as flat float32
+    (frame, value) pairs per bone, (left, right). The quaternion layout's curves are w and
+    the axis times s (the vector part's length along the axis), whose handles are the axis
+    times s's handles. Bones that sway alike (the same angle keys: every bone of one
+    iteration) share their handles, so the fit runs once per distinct sway."""
+    first, inverse = distinct_rows(angles)
+    q = hemisphere_continuous(quats[first])
+    w, s = q[..., 0], np.einsum("bki,bi->bk", q[..., 1:], axes[first])
+    left, right = fcurve_bezier.angle_handles(
+        frames, angles[first], w, s, looping_curve_handles(frames, w),
+        looping_curve_handles(frames, s))
+    return tuple(h.astype(np.float32).reshape(len(h), -1)[inverse] for h in (left, right))
 
 
 # --- Curve containers, per version ---------------------------------------------------------
@@ -432,15 +455,7 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
         co = _key_coordinates(frames, angles[..., None])
         channels = (AXIS_ANGLE_PATH, (0,))
         if interpolation == 'BEZIER':
-            # The quaternion layout's curves: w, and the axis times s (the vector part's
-            # length along the axis), whose handles are the axis times s's handles.
-            q = hemisphere_continuous(quats)
-            w, s = q[..., 0], np.einsum("bki,bi->bk", q[..., 1:], bone_axes)
-            left, right = fcurve_bezier.angle_handles(
-                frames, angles, w, s, looping_curve_handles(frames, w),
-                looping_curve_handles(frames, s))
-            handles = (left.astype(np.float32).reshape(len(left), -1),
-                       right.astype(np.float32).reshape(len(right), -1))
+            handles = _angle_handles(frames, quats, bone_axes, angles)
     else:
         co = _key_coordinates(frames, hemisphere_continuous(quats))
         channels = (ROTATION_PATH, (0, 1, 2, 3))
