@@ -282,17 +282,15 @@ def looping_curve_handles(frames, rows):
     to the first; a CYCLES modifier, as the wind's curves have; Blender's default smoothing,
     Continuous Acceleration, whatever the preferences say). Blender's smoothing couples
     every key of a curve and wraps around a cyclic one, so Blender computes them: one scratch
-    curve, refilled with each distinct row in turn (a tree's bones sway in only a few
-    distinct ways - W-large: 36 rows for 4,642 bones)."""
+    curve, refilled with each row in turn (four calls a row: pass distinct rows)."""
     rows = np.ascontiguousarray(rows, np.float32)
-    order, inverse = distinct_rows(rows)
-    distinct = rows[order]
     K = rows.shape[1]
     co = np.empty((K, 2), np.float32)
     co[:, 0] = frames
     flat = co.ravel()
-    left = np.empty((len(distinct), 2 * K), np.float32)
-    right = np.empty((len(distinct), 2 * K), np.float32)
+    left = np.empty((len(rows), 2 * K), np.float32)
+    right = np.empty((len(rows), 2 * K), np.float32)
+    keys = _KeyFill(K, 'BEZIER')   # its auto-clamped handle type and Bezier interpolation
     action = bpy.data.actions.new("TreeGen_scratch")
     try:
         fcurve = _scratch_curve(action)
@@ -300,14 +298,11 @@ def looping_curve_handles(frames, rows):
         fcurve.auto_smoothing = 'CONT_ACCEL'
         points = fcurve.keyframe_points
         points.add(K)
-        auto_clamped = np.full(K, _enum_value(bpy.types.Keyframe, "handle_left_type",
-                                              'AUTO_CLAMPED'), np.uint8)
-        points.foreach_set("handle_left_type", auto_clamped)
-        points.foreach_set("handle_right_type", auto_clamped)
-        points.foreach_set("interpolation", np.full(
-            K, _enum_value(bpy.types.Keyframe, "interpolation", 'BEZIER'), np.uint8))
+        points.foreach_set("interpolation", keys.interpolation)
+        points.foreach_set("handle_left_type", keys.handle)
+        points.foreach_set("handle_right_type", keys.handle)
         fcurve.modifiers.new('CYCLES')
-        for r, values in enumerate(distinct):
+        for r, values in enumerate(rows):
             co[:, 1] = values
             points.foreach_set("co", flat)
             fcurve.update()
@@ -315,8 +310,7 @@ def looping_curve_handles(frames, rows):
             points.foreach_get("handle_right", right[r])
     finally:
         bpy.data.actions.remove(action)
-    return (left[:, 1::2].astype(np.float64)[inverse],
-            right[:, 1::2].astype(np.float64)[inverse])
+    return left[:, 1::2].astype(np.float64), right[:, 1::2].astype(np.float64)
 
 
 def _scratch_curve(action):
@@ -337,9 +331,10 @@ def _angle_handles(frames, quats, axes, angles):
     first, inverse = distinct_rows(angles)
     q = hemisphere_continuous(quats[first])
     w, s = q[..., 0], np.einsum("bki,bi->bk", q[..., 1:], axes[first])
-    left, right = fcurve_bezier.angle_handles(
-        frames, angles[first], w, s, looping_curve_handles(frames, w),
-        looping_curve_handles(frames, s))
+    left, right = looping_curve_handles(frames, np.concatenate([w, s]))   # one scratch curve
+    n = len(first)
+    left, right = fcurve_bezier.angle_handles(frames, angles[first], w, s,
+                                              (left[:n], right[:n]), (left[n:], right[n:]))
     return tuple(h.astype(np.float32).reshape(len(h), -1)[inverse] for h in (left, right))
 
 
