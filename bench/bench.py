@@ -424,7 +424,7 @@ def floor_bones(n_bones: int) -> float:
     ob = bpy.data.objects.new("floor_arm", arm)
     bpy.context.collection.objects.link(ob)
     bpy.context.view_layer.objects.active = ob
-    names = [f"Branch_{i}" for i in range(n_bones)]
+    names = bone_names(n_bones)
     head = np.zeros((n_bones, 3), np.float32)
     head[:, 0] = np.arange(n_bones, dtype=np.float32) * 0.01
     tail = head.copy()
@@ -450,11 +450,9 @@ def floor_weights(n_verts: int, n_bones: int) -> tuple[float, float]:
     ob = bpy.data.objects.new("floor_weights", me)
     me.vertices.add(n_verts)
     group_of_vertex = (np.arange(n_verts, dtype=np.int64) * n_bones // max(n_verts, 1)).tolist()
-    names = [f"Branch_{i}" for i in range(n_bones)]
+    names = bone_names(n_bones)
     t0 = perf()
-    groups = ob.vertex_groups
-    for name in names:
-        groups.new(name=name)
+    _new_groups(ob, names)
     t1 = perf()
     bm = bmesh.new()
     bm.from_mesh(me)
@@ -469,17 +467,26 @@ def floor_weights(n_verts: int, n_bones: int) -> tuple[float, float]:
     return t1 - t0, t2 - t1
 
 
+def bone_names(n_bones: int) -> list:
+    return [f"Branch_{i}" for i in range(n_bones)]
+
+
+def _new_groups(ob, names: list) -> None:
+    """vertex_groups.new per name: the timed floor call (names made beforehand)."""
+    groups = ob.vertex_groups
+    for name in names:
+        groups.new(name=name)
+
+
 def floor_vgroups_parts(bone_counts: list) -> float:
     """vertex_groups.new per bone, spread over one mesh object per entry of ``bone_counts``."""
     total = 0.0
-    for part, n_bones in enumerate(bone_counts):
+    for n_bones in bone_counts:
         me = bpy.data.meshes.new("floor_part")
         ob = bpy.data.objects.new("floor_part", me)
-        names = [f"Branch_{part}_{i}" for i in range(n_bones)]
+        names = bone_names(n_bones)
         t0 = perf()
-        groups = ob.vertex_groups
-        for name in names:
-            groups.new(name=name)
+        _new_groups(ob, names)
         total += perf() - t0
         bpy.data.objects.remove(ob)
         bpy.data.meshes.remove(me)
@@ -490,12 +497,8 @@ def part_bone_counts(arrays, n_bones: int) -> list:
     """The bones of each mesh object the builder makes (blender/build.py PART_BONES)."""
     if n_bones <= build.PART_BONES:
         return [n_bones]
-    counts = []
-    for first, stop in blender_mesh.branch_runs(arrays, build.PART_BONES):
-        v0 = arrays.branch_vertex_range[first, 0]
-        v1 = arrays.branch_vertex_range[stop - 1].sum()
-        counts.append(len(np.unique(arrays.vertex_bone[v0:v1])))
-    return counts
+    return [len(np.unique(blender_mesh.mesh_branches(arrays, first, stop)["vertex_bone"]))
+            for first, stop in blender_mesh.branch_runs(arrays, build.PART_BONES)]
 
 
 def floor_keys(n_bones: int, n_keys: int, path="rotation_quaternion", indices=range(4)) -> float:
