@@ -12,6 +12,7 @@ from treegen_addon.blender import build, mesh
 from treegen_addon.core import build_tree
 from treegen_addon.core.params import TreeGrowthProperties
 
+from .test_tree_build import evaluated_positions, vertex_groups_of
 from .test_wind_rig import largest_pose_difference, loop, validate
 
 PARAMS = dict(seed=11, max_iteration_count=20, two_split_chance=60.0, wind_period=2.0)
@@ -30,22 +31,13 @@ def ordered_parts(arm_ob) -> list:
 
 def bound_bones(mesh_ob) -> list:
     """Per vertex, the sorted (bone name, weight) pairs of its vertex groups."""
-    names = [g.name for g in mesh_ob.vertex_groups]
-    return [sorted((names[g.group], round(g.weight, 6)) for g in v.groups)
-            for v in mesh_ob.data.vertices]
+    return [sorted(pairs) for pairs in vertex_groups_of(mesh_ob)]
 
 
-def evaluated_positions(objects) -> np.ndarray:
+def deformed(objects) -> np.ndarray:
+    """The evaluated (deformed) positions of ``objects``, one after the other."""
     deps = bpy.context.evaluated_depsgraph_get()
-    out = []
-    for ob in objects:
-        ev = ob.evaluated_get(deps)
-        me = ev.to_mesh()
-        co = np.empty(len(me.vertices) * 3, np.float32)
-        me.vertices.foreach_get("co", co)
-        ev.to_mesh_clear()
-        out.append(co.reshape(-1, 3))
-    return np.concatenate(out)
+    return np.concatenate([evaluated_positions(ob, deps) for ob in objects])
 
 
 def test_branch_runs_cut_whole_branches_within_the_limit():
@@ -110,8 +102,8 @@ def test_parts_deform_as_the_whole_mesh(scene, monkeypatch):
     rest = model.mesh.positions
     for frame in (first + 5, (first + last) // 2):
         bpy.context.scene.frame_set(int(frame))
-        a = evaluated_positions(build.tree_parts(whole))
-        b = evaluated_positions(ordered_parts(split))
+        a = deformed(build.tree_parts(whole))
+        b = deformed(ordered_parts(split))
         assert np.abs(a - rest).max() > 1e-3          # the wind moved the tree
         np.testing.assert_allclose(b, a, atol=1e-6)
 
