@@ -25,7 +25,9 @@ for kw in ({}, {"seed": 9, "initial_branch_count": 3, "lod": 2, "max_bones": 20}
             "two_split_chance": 100, "gravity": -10.0, "leaf_orientation": "upward",
             "leaf_scale": 0.7, "crown_shape": "flame"},
            {"seed": 7, "leaf_card_cutout": True, "leaf_kind": "palm", "leaf_cards": 2,
-            "lod": 1, "leaf_orientation": "hanging"}):
+            "lod": 1, "leaf_orientation": "hanging"},
+           {"seed": 8, "twig_leaves": 7, "leaf_cards": 3, "twig_droop": 0.3,
+            "leaf_card_cutout": True, "twig_leaf_angle": 65.0, "lod": 1}):
     m = build_tree(TreeGrowthProperties(**kw))
     arrays = [m.nodes.position, m.nodes.direction, m.nodes.right, m.nodes.dimensions,
               m.bones.matrix, m.mesh.positions, m.mesh.triangles, m.mesh.corner_uv,

@@ -16,7 +16,7 @@ import numpy as np
 
 from .model import BEGIN, END, FROND, SEGMENT, MeshArrays, Nodes
 from .params import TreeGrowthProperties
-from . import foliage, leaf_outline
+from . import foliage, leaf_outline, twigs
 from .skeleton import chain_order
 
 FROND_VERTS = 16   # per leaf card of the chapter's full quads (cut-out cards: frond_layout)
@@ -111,10 +111,12 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
     kept_segment = (kind == SEGMENT) & is_ring
     cards = p.leaf_cards
     layout = card_layout(p)
+    frond_verts, frond_tris = (twigs.block_size(p, layout) if twigs.enabled(p)
+                               else (layout.verts, layout.tri_count))
     vert_count = np.where(is_ring, sides, 0) + np.where(kind == END, 1, 0)
-    vert_count += np.where(is_frond, layout.verts * cards, 0)
+    vert_count += np.where(is_frond, frond_verts * cards, 0)
     face_count = np.where(kept_segment, 2 * sides, 0) + np.where(kind == END, sides, 0)
-    face_count += np.where(is_frond, layout.tri_count * cards, 0)
+    face_count += np.where(is_frond, frond_tris * cards, 0)
 
     uid = np.arange(len(nodes))
     order = np.lexsort((uid, is_frond, nodes.branch))
@@ -133,18 +135,23 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
               v_coord, p.texture_scale_u, triangles, corner_uv)
     _tips(nodes, ring_parent, np.flatnonzero(kind == END), vstart, fstart, sides, v_coord,
           p.texture_scale_u, positions, triangles, corner_uv)
-    _fronds(nodes, np.flatnonzero(is_frond), vstart, fstart, p, layout, positions,
-            triangles, corner_uv)
+    face_node = np.repeat(order, face_count[order])
+    leaf_face = kind[face_node] == FROND
+    if twigs.enabled(p):
+        _twig_fronds(nodes, np.flatnonzero(is_frond), vstart, fstart, p, layout, v_coord,
+                     positions, triangles, corner_uv, leaf_face)
+    else:
+        _fronds(nodes, np.flatnonzero(is_frond), vstart, fstart, p, layout, positions,
+                triangles, corner_uv)
 
     vertex_node = np.repeat(order, vert_count[order]).astype(np.int32)
-    face_node = np.repeat(order, face_count[order])
     branch_of_sorted = nodes.branch[order]
     return MeshArrays(
         positions=positions.astype(np.float32),
         triangles=triangles,
         corner_uv=corner_uv.reshape(-1, 2),
-        material_index=(kind[face_node] == FROND).astype(np.int32),
-        smooth=kind[face_node] != FROND,
+        material_index=leaf_face.astype(np.int32),
+        smooth=~leaf_face,
         vertex_bone=governing[vertex_node],
         vertex_node=vertex_node,
         branch_vertex_range=_ranges(branch_of_sorted, vert_count[order], n_branches),
@@ -317,3 +324,22 @@ def _fronds(nodes, uids, vstart, fstart, p, layout, positions, triangles, corner
         fidx = (fstart[uids] + card * nt)[:, None] + np.arange(nt)
         triangles[fidx] = first_vertex[:, None, None] + layout.tris[None]
         corner_uv[fidx] = layout.uv[layout.tris][None]
+
+
+def _twig_fronds(nodes, uids, vstart, fstart, p, layout, v_coord, positions, triangles,
+                 corner_uv, leaf_face):
+    """Each frond's cards as twigs carrying small leaf cards (core/twigs.py); the twigs'
+    own faces are bark (``leaf_face`` False)."""
+    if len(uids) == 0:
+        return
+    size = foliage.card_sizes(nodes, uids, p, frond_sizes(nodes, uids, p))
+    block = twigs.build(nodes, uids, foliage.card_frames(nodes, uids, p), size, p, layout,
+                        v_coord[uids])
+    verts = block["positions"]
+    foliage.rest_on_ground(verts, p)
+    nv, nt = verts.shape[1], len(block["triangles"])
+    positions[vstart[uids][:, None] + np.arange(nv)] = verts
+    fidx = fstart[uids][:, None] + np.arange(nt)
+    triangles[fidx] = vstart[uids][:, None, None] + block["triangles"][None]
+    corner_uv[fidx] = block["uv"]
+    leaf_face[fidx[:, block["bark"]]] = False

@@ -22,7 +22,7 @@ from . import param_values, textures
 from .param_values import ParameterError, coerce, field_kind, range_text  # noqa: F401 (re-exported)
 
 # UI sections, in drawing order (the redo panel and the N-panel draw one sub-panel each).
-SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Wind",
+SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Twigs", "Wind",
             "Materials", "Limits")
 
 # The Weber-Penn crown envelopes (Creating and Rendering Realistic Trees, 1995), plus "none"
@@ -275,6 +275,28 @@ class TreeGrowthProperties:
         "transparent area to draw and for Cycles' rays to pass, for a few more vertices; "
         "the UVs stay exact. A leaf_image keeps the whole quad",
         section="Leaves")
+
+    # --- Twigs (core/twigs.py) ---------------------------------------------------------
+    twig_leaves: int = _p(
+        0, "Small leaf cards along each twig. 0: no twigs, each frond card is the chapter's "
+        "big cluster card. Above 0, each card of a frond becomes a thin twig as long as the "
+        "card was tall, carrying this many cards of twig_leaf_size (no bones of its own: it "
+        "moves with its branch)", section="Twigs", lo=0, hi=64)
+    twig_leaf_size: float = _p(
+        0.3, "Height (and width) of each leaf card on a twig (scaled by leaf_scale and by "
+        "0.8-1.2 per twig)", section="Twigs", unit="m", lo=0.005, hi=10.0)
+    twig_leaf_angle: float = _p(
+        50.0, "How far the leaf cards lean away from their twig (the last, at the tip, "
+        "points on along it)", section="Twigs", unit="deg", lo=0.0, hi=90.0)
+    twig_leaf_start: float = _p(
+        0.25, "Where along a twig its leaves begin: 0 at its base, 1 all at the tip (a tuft)",
+        section="Twigs", lo=0.0, hi=1.0)
+    twig_radius: float = _p(
+        0.006, "Radius of a twig at its base (at most its branch's), tapering to a point",
+        section="Twigs", unit="m", lo=0.0, hi=1.0)
+    twig_droop: float = _p(
+        0.1, "How far a twig's tip sags below its straight line, as a share of its length "
+        "(negative: it curls up)", section="Twigs", lo=-1.0, hi=1.0)
 
     # --- Wind --------------------------------------------------------------------------
     wind_enabled: bool = _p(
