@@ -353,6 +353,25 @@ def test_leaf_orientation(orientation):
         assert np.allclose(axis, n.direction[n.parent[uids]], atol=1e-5)
 
 
+@pytest.mark.parametrize("cards,droop", [(8, 30.0), (5, 0.0), (3, 60.0)])
+def test_radial_fronds_spread_all_round_and_droop(cards, droop):
+    """A radial frond's cards point evenly all round the vertical (a palm's crown), each
+    leaf_fan below level, lying as flat as that allows (the first quad's right is level)."""
+    m = tree(5, leaf_orientation="radial", leaf_cards=cards, leaf_fan=droop)
+    frond_cards, uids = _frond_cards(m)
+    axes = _card_axis(frond_cards)                              # (F, cards, 3)
+    np.testing.assert_allclose(axes[..., 2], -np.sin(np.radians(droop)), atol=1e-5)
+    heading = np.degrees(np.arctan2(axes[..., 1], axes[..., 0]))
+    steps = (np.diff(heading, axis=1) % 360.0)
+    np.testing.assert_allclose(steps, 360.0 / cards, atol=1e-3)
+    right = frond_cards[:, :, 3] - frond_cards[:, :, 0]        # the first quad's bottom edge
+    np.testing.assert_allclose(right[..., 2], 0.0, atol=1e-5)
+    # Card 0 heads where the frond grows, seen from above.
+    d = m.nodes.direction[uids][:, :2]
+    cos = (axes[:, 0, :2] * d).sum(1) / np.linalg.norm(axes[:, 0, :2], axis=1)
+    assert np.all(cos > 0)
+
+
 def test_base_flare_widens_the_foot_over_the_first_metre():
     plain, flared = tree(1), tree(1, base_flare=1.0)
     n = plain.nodes

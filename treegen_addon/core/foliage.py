@@ -22,7 +22,9 @@ FLARE_HEIGHT = 1.0   # metres of trunk over which the base flare fades out
 def card_frames(nodes: Nodes, uids: np.ndarray, p: TreeGrowthProperties) -> list[tuple]:
     """Per leaf card, the (right, ortho, axis) arrays (n, 3) of the fronds ``uids``: card 0
     points as leaf_orientation says; cards 1.. are card 0 tilted by leaf_fan toward
-    directions spaced evenly around its axis."""
+    directions spaced evenly around its axis (radial: spread evenly around the vertical)."""
+    if p.leaf_orientation == "radial":
+        return _radial_frames(nodes, uids, p)
     right, ortho, axis = _oriented(nodes, uids, p.leaf_orientation)
     frames = [(right, ortho, axis)]
     extra = p.leaf_cards - 1
@@ -32,6 +34,23 @@ def card_frames(nodes: Nodes, uids: np.ndarray, p: TreeGrowthProperties) -> list
         k = -math.sin(turn) * right + math.cos(turn) * ortho
         frames.append(tuple(_rotate(v, k, math.radians(p.leaf_fan))
                             for v in (right, ortho, axis)))
+    return frames
+
+
+def _radial_frames(nodes: Nodes, uids: np.ndarray, p: TreeGrowthProperties) -> list[tuple]:
+    """Radial fronds (a palm's crown): card j points at the frond's own heading (its
+    direction made level) turned 360 j / leaf_cards degrees about the vertical, tipped
+    leaf_fan below level; it lies as flat as that allows (its right is level)."""
+    heading = _level(nodes.direction[uids], fallback=_level(nodes.right[uids], None))
+    across = np.cross(np.array([0.0, 0.0, 1.0]), heading)
+    c, s = math.cos(math.radians(p.leaf_fan)), math.sin(math.radians(p.leaf_fan))
+    frames = []
+    for j in range(p.leaf_cards):
+        turn = 2.0 * math.pi * j / p.leaf_cards
+        level = math.cos(turn) * heading + math.sin(turn) * across
+        right = math.cos(turn) * across - math.sin(turn) * heading
+        axis = level * c + np.array([0.0, 0.0, -s])
+        frames.append((right, np.cross(axis, right), axis))
     return frames
 
 

@@ -30,7 +30,7 @@ SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", 
 CROWN_SHAPES = ("none", "conical", "spherical", "hemispherical", "cylindrical",
                 "tapered_cylindrical", "flame", "inverse_conical", "tend_flame")
 BRANCH_PLACEMENTS = ("random", "spiral", "whorl")
-LEAF_ORIENTATIONS = ("grown", "hanging", "upward", "along")
+LEAF_ORIENTATIONS = ("grown", "hanging", "upward", "along", "radial")
 # The material kinds are declared once, by the texture generators' tables (core/textures):
 # a kind is offered exactly when it renders.
 LEAF_KINDS = tuple(textures.LEAF_KINDS)
@@ -263,11 +263,13 @@ class TreeGrowthProperties:
         1, "Leaf cards per frond: the first as grown, the others turned evenly around it "
         "and fanned out by leaf_fan", section="Leaves", lo=1, hi=8)
     leaf_fan: float = _p(
-        35.0, "How far the extra leaf cards of a frond tilt away from the first",
+        35.0, "How far the extra leaf cards of a frond tilt away from the first (radial "
+        "fronds: how far every card droops below level)",
         section="Leaves", unit="deg", lo=0.0, hi=90.0)
     leaf_orientation: str = _p(
         "grown", "Which way a frond points: as grown (the chapter), hanging toward the "
-        "ground, upward (its cards lying flat, facing the sky), or along its twig",
+        "ground, upward (its cards lying flat, facing the sky), along its twig, or radial "
+        "(its cards spread evenly all round, leaf_fan below level, as a palm's crown)",
         section="Leaves", choices=LEAF_ORIENTATIONS)
     leaf_card_cutout: bool = _p(
         False, "Cut each leaf card's quad to a convex polygon of at most 8 corners around the "
