@@ -192,3 +192,20 @@ def test_leaf_uvs_are_the_card_outline():
 def test_bad_twig_values_are_refused_by_name(field, value):
     with pytest.raises(ParameterError, match=field):
         TreeGrowthProperties(**{field: value}).validate()
+
+
+def test_distant_levels_of_detail_use_cluster_cards():
+    """LOD 1.. turn twigs back into the cards they replaced: each kept frond has its
+    leaf_cards whole cards and no twig tube, and each level halves the one before."""
+    p = TreeGrowthProperties(seed=3, lod=2, **TWIGGED)
+    m = fresh(3, lod=2, **TWIGGED)
+    layout = card_layout(p)
+    previous = m.mesh.triangle_count
+    for level in m.lods:
+        frond = m.nodes.type[level.vertex_node] == FROND
+        _, per_frond = np.unique(level.vertex_node[frond], return_counts=True)
+        assert len(per_frond) and np.all(per_frond == p.leaf_cards * layout.verts)
+        face_node = level.vertex_node[level.triangles[:, 0]]
+        assert not np.any((m.nodes.type[face_node] == FROND) & (level.material_index == 0))
+        assert level.triangle_count <= 0.5 * previous
+        previous = level.triangle_count

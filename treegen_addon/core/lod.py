@@ -1,7 +1,7 @@
 """Levels of detail: coarser meshes of the same virtual tree, bound to the same bones.
 
 Each level drops what the eye misses first at a distance: ring sides, rings on thin
-branches, and fronds. A level is made coarser step by step until it has at most half the
+branches, and fronds; a tree with twigs gets the chapter's cluster cards instead. A level is made coarser step by step until it has at most half the
 triangles of the level before (or nothing more can go).
 """
 
@@ -18,12 +18,14 @@ TARGET_RATIO = 0.5
 
 def detail_for(step: int, full_sides: int, root_radius: float) -> Detail:
     """The ``step``-th coarsening: 3/4 of the sides per step (never below 3), rings kept
-    every 2^(step/2) segments on branches thinner than half the trunk, fronds every 2^step."""
+    every 2^(step/2) segments on branches thinner than half the trunk, fronds every 2^step,
+    and twigs (core/twigs.py) turned back into the cluster cards they replaced."""
     return Detail(
         sides=max(3, int(math.ceil(full_sides * 0.75 ** step))),
         ring_stride=2 ** ((step + 1) // 2),
         thin_radius=root_radius * 0.5,
         frond_stride=2 ** step,
+        twigs=False,
     )
 
 

@@ -90,12 +90,15 @@ class Detail:
 
     ``sides``: ring sides (None: Branch_Resolution - 1). ``ring_stride``: on nodes thinner
     than ``thin_radius`` only every stride-th SEGMENT ring is kept (a branch's BEGIN ring and
-    its tip always are). ``frond_stride``: every stride-th frond is kept."""
+    its tip always are). ``frond_stride``: every stride-th frond is kept. ``twigs``: with
+    twig_leaves set, fronds are twigs (core/twigs.py); off, the chapter's cluster cards,
+    which cover the same space with fewer triangles (what a distant level wants)."""
 
     sides: int | None = None
     ring_stride: int = 1
     thin_radius: float = 0.0
     frond_stride: int = 1
+    twigs: bool = True
 
 
 FULL_DETAIL = Detail()
@@ -111,7 +114,8 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
     kept_segment = (kind == SEGMENT) & is_ring
     cards = p.leaf_cards
     layout = card_layout(p)
-    frond_verts, frond_tris = (twigs.block_size(p, layout) if twigs.enabled(p)
+    use_twigs = twigs.enabled(p) and detail.twigs
+    frond_verts, frond_tris = (twigs.block_size(p, layout) if use_twigs
                                else (layout.verts, layout.tri_count))
     vert_count = np.where(is_ring, sides, 0) + np.where(kind == END, 1, 0)
     vert_count += np.where(is_frond, frond_verts * cards, 0)
@@ -137,7 +141,7 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
           p.texture_scale_u, positions, triangles, corner_uv)
     face_node = np.repeat(order, face_count[order])
     leaf_face = kind[face_node] == FROND
-    if twigs.enabled(p):
+    if use_twigs:
         _twig_fronds(nodes, np.flatnonzero(is_frond), vstart, fstart, p, layout, v_coord,
                      positions, triangles, corner_uv, leaf_face)
     else:
