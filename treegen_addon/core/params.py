@@ -324,7 +324,8 @@ class TreeGrowthProperties:
         section="Materials", choices=BARK_KINDS)
     leaf_kind: str = _p(
         "broad", "Generated leaf cards: broad leaves, small oval leaves (birch, aspen), "
-        "needle sprays (spruce, pine, fir), long straps (willow), a palm frond or blossom",
+        "needle sprays (spruce, fir), brushes of long pine needles, long straps (willow), "
+        "a palm frond or blossom",
         section="Materials", choices=LEAF_KINDS)
     leaf_tint: str = _p(
         "none", "Leaf colour: the kind's own, spring, summer or autumn colours, or "

@@ -13,6 +13,8 @@ everything keeps ``MARGIN`` clear of the edges, as a clipped leaf would show a h
 * ``needles``: a conifer spray (spruce, fir): a central twig and alternating side twigs,
   densely set on both sides with short dark needles pointing forwards, lighter new growth
   towards the tips.
+* ``pine``: three shoots fanning from the base, each ending in a brush of long needles
+  (a pine's shoot tips).
 * ``strap``: willow: long, very narrow, slightly curved lanceolate leaves along a thin
   arching twig, pointing towards its tip (on a hanging card they hang).
 * ``palm``: one palm frond: a rachis from the base to the top, arching a little, with many
@@ -174,10 +176,19 @@ def _leaves_oval(size: int, seed: int, palette: _Palette) -> np.ndarray:
     return card.finish()
 
 
+# A spruce's needle rows: (angle from the twig in degrees, length share, phase, half
+# width as a share of ``width``), one row of each per side.
+SPRUCE_ROWS = ((58.0, 1.0, 0.0, 1.0), (32.0, 0.8, 0.5, 0.9))
+# A pine's: longer needles held closer to the shoot, three rows a side for a full brush.
+PINE_ROWS = ((38.0, 1.0, 0.0, 1.0), (24.0, 0.9, 0.5, 0.9), (50.0, 0.8, 0.25, 0.9))
+
+
 def _needle_spray(card: _Card, start, direction, length: float, bend: float, needle: float,
-                  width: float, base, tip, seed: int, index: int, a_from: float = 0.0):
-    """Needles along one straight (slightly bent) twig: two rows each side pointing
-    forwards, computed for all needles at once in the twig's own coordinates."""
+                  width: float, base, tip, seed: int, index: int, a_from: float = 0.0,
+                  rows=SPRUCE_ROWS, spacing_share: float = 0.19):
+    """Needles along one straight (slightly bent) twig: ``rows`` of them each side
+    pointing forwards, one every ``spacing_share`` x 0.9 x needle along the twig, computed
+    for all needles at once in the twig's own coordinates."""
     pixel = card.pixel
     p = np.asarray(start, dtype=np.float64)
     d = np.asarray(direction, dtype=np.float64)
@@ -190,13 +201,13 @@ def _needle_spray(card: _Card, start, direction, length: float, bend: float, nee
     s = rx * n[0] + ry * n[1] - bend * length * f * f
     side = s > 0.0
     r_abs = np.abs(s)
-    spacing = 0.9 * needle * 0.19
+    spacing = 0.9 * needle * spacing_share
     best = np.zeros_like(a)
     shade = np.zeros_like(a)
     along = np.zeros_like(a)
     # (angle from the twig, length share, phase, half width as a share of ``width``)
-    for layer, (theta, share, phase, half) in enumerate(
-            ((np.radians(58.0), 1.0, 0.0, 1.0), (np.radians(32.0), 0.8, 0.5, 0.9))):
+    for layer, (degrees, share, phase, half) in enumerate(rows):
+        theta = np.radians(degrees)
         cot, sin_t = 1.0 / np.tan(theta), np.sin(theta)
         root = a - r_abs * cot            # where on the twig this pixel's needle starts
         off = np.where(side, 0.0, 0.5) + phase
@@ -280,6 +291,35 @@ def _leaves_needles(size: int, seed: int, palette: _Palette) -> np.ndarray:
     mid = np.asarray(BASE) + main_dir * main_len * 0.5 + main_n * main_bend * main_len * 0.25
     card.twig(_bezier(BASE, 2 * mid - 0.5 * (np.asarray(BASE) + end), end, 16), 0.0042, 0.0018,
               NEEDLE_TWIG)
+    return card.finish()
+
+
+def _leaves_pine(size: int, seed: int, palette: _Palette) -> np.ndarray:
+    """Pine: three shoots fanning from the base, each a brush of long needles along its
+    upper part (the needles of a pine's shoot tip, several times longer than a spruce's)."""
+    rng = np.random.default_rng(seed)
+    card = _Card(size)
+    needle = 0.26
+    reach = needle * 0.7 + MARGIN + 0.01     # beyond a shoot's tip
+    side = needle + MARGIN + 0.01            # beside it
+    width = max(2.0 / 512, 1.6 / size)
+    shoots = []
+    for turn, share in ((-32.0, 0.62), (30.0, 0.6), (0.0, 1.0)):   # the middle one on top
+        d = _rotate(np.array([0.0, 1.0]), np.radians(turn + rng.uniform(-5.0, 5.0)))
+        length = (1.0 - reach - BASE[1]) / d[1] * share
+        while True:                     # keep the brush inside the image
+            e = np.asarray(BASE) + d * length
+            if side <= e[0] <= 1 - side and e[1] <= 1 - reach:
+                break
+            length *= 0.95
+        shoots.append((d, length, rng.uniform(-0.05, 0.05)))
+    for i, (d, length, bend) in enumerate(shoots):
+        lo, hi = palette.leaf(i, NEEDLE_DARK, NEEDLE_LIGHT)
+        end = _needle_spray(card, BASE, d, length, bend, needle, width, lo, hi, seed, i,
+                            a_from=length * 0.3, rows=PINE_ROWS, spacing_share=0.07)
+        mid = np.asarray(BASE) + d * length * 0.5 + np.array([-d[1], d[0]]) * bend * length * 0.25
+        card.twig(_bezier(BASE, 2 * mid - 0.5 * (np.asarray(BASE) + end), end, 12), 0.0045,
+                  0.002, NEEDLE_TWIG)
     return card.finish()
 
 
@@ -424,6 +464,7 @@ LEAF_KINDS = {
     "broad": _leaves_broad,
     "oval": _leaves_oval,
     "needles": _leaves_needles,
+    "pine": _leaves_pine,
     "strap": _leaves_strap,
     "palm": _leaves_palm,
     "blossom": _leaves_blossom,
