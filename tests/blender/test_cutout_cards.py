@@ -12,7 +12,7 @@ from treegen_addon.formats import gltf_json, presets
 
 from tests.helpers.gltf import validate_one
 
-PRESET = "birch"   # small (about 9,000 triangles), generated oval leaves, cut out
+PRESET = "birch"   # small (about 31,000 triangles), generated oval leaves on twigs, cut out
 
 
 def test_cut_out_preset_builds_and_exports_a_valid_gltf(scene, tmp_path):

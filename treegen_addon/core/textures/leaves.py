@@ -13,8 +13,8 @@ everything keeps ``MARGIN`` clear of the edges, as a clipped leaf would show a h
 * ``needles``: a conifer spray (spruce, fir): a central twig and alternating side twigs,
   densely set on both sides with short dark needles pointing forwards, lighter new growth
   towards the tips.
-* ``pine``: three shoots fanning from the base, each ending in a brush of long needles
-  (a pine's shoot tips).
+* ``pine``: a lead shoot and two shorter ones beside it, each ending in a brush of long
+  needles (a pine's shoot tips).
 * ``strap``: willow: long, very narrow, slightly curved lanceolate leaves along a thin
   arching twig, pointing towards its tip (on a hanging card they hang).
 * ``palm``: one palm frond: a rachis from the base to the top, arching a little, with many
@@ -295,8 +295,10 @@ def _leaves_needles(size: int, seed: int, palette: _Palette) -> np.ndarray:
 
 
 def _leaves_pine(size: int, seed: int, palette: _Palette) -> np.ndarray:
-    """Pine: three shoots fanning from the base, each a brush of long needles along its
-    upper part (the needles of a pine's shoot tip, several times longer than a spruce's)."""
+    """Pine: a lead shoot from the base and two shorter ones beside it, each a brush of long
+    needles along its upper part (a pine's shoot tips: needles several times longer than a
+    spruce's). Few brushes a card: several fanned out read, from a distance, as one lobed
+    leaf."""
     rng = np.random.default_rng(seed)
     card = _Card(size)
     needle = 0.26
@@ -304,7 +306,7 @@ def _leaves_pine(size: int, seed: int, palette: _Palette) -> np.ndarray:
     side = needle + MARGIN + 0.01            # beside it
     width = max(2.0 / 512, 1.6 / size)
     shoots = []
-    for turn, share in ((-32.0, 0.62), (30.0, 0.6), (0.0, 1.0)):   # the middle one on top
+    for turn, share in ((9.0, 0.8), (-9.0, 0.7), (0.0, 1.0)):   # the lead last, on top
         d = _rotate(np.array([0.0, 1.0]), np.radians(turn + rng.uniform(-5.0, 5.0)))
         length = (1.0 - reach - BASE[1]) / d[1] * share
         while True:                     # keep the brush inside the image
