@@ -57,12 +57,13 @@ def floats(doc, binary, index) -> np.ndarray:
     return gltf.accessor(doc, binary, index).astype(np.float64)
 
 
-def rotation_tracks(doc, binary) -> dict:
-    """node index -> (times, output, interpolation) of the first clip's rotation channels."""
-    anim = doc["animations"][0]
+def rotation_tracks(doc, binary, animation: int = 0, path: str = "rotation") -> dict:
+    """node index -> (times, output, interpolation) of one clip's rotation (or ``path``)
+    channels, the first clip's by default."""
+    anim = doc["animations"][animation]
     tracks = {}
     for channel in anim["channels"]:
-        if channel["target"]["path"] != "rotation":
+        if channel["target"]["path"] != path:
             continue
         sampler = anim["samplers"][channel["sampler"]]
         tracks[channel["target"]["node"]] = (floats(doc, binary, sampler["input"]).ravel(),
@@ -90,16 +91,25 @@ def track_at(track, t) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def joint_globals(doc, tracks, t) -> dict:
-    """Node name -> global 4x4 matrix at time t (glTF frame)."""
+def linear_at(track, t) -> np.ndarray:
+    """A LINEAR (scale, translation) track's value at time t, clamped to its keys."""
+    times, out, kind = track
+    assert kind == "LINEAR"
+    return np.array([np.interp(t, times, out[:, c]) for c in range(out.shape[1])])
+
+
+def joint_globals(doc, tracks, t, scales=None) -> dict:
+    """Node name -> global 4x4 matrix at time t (glTF frame); ``scales``: scale tracks
+    (``rotation_tracks(..., path="scale")``) played too."""
     nodes, out = doc["nodes"], {}
+    scales = scales or {}
 
     def visit(i, parent):
         node = nodes[i]
         r = track_at(tracks[i], t) if i in tracks else node.get("rotation", [0, 0, 0, 1])
+        s = linear_at(scales[i], t) if i in scales else node.get("scale", (1, 1, 1))
         local = Matrix.LocRotScale(node.get("translation", (0, 0, 0)),
-                                   Quaternion((r[3], r[0], r[1], r[2])),
-                                   node.get("scale", (1, 1, 1)))
+                                   Quaternion((r[3], r[0], r[1], r[2])), s)
         world = parent @ local
         out[node.get("name")] = np.array(world)
         for child in node.get("children", []):
@@ -110,9 +120,10 @@ def joint_globals(doc, tracks, t) -> dict:
     return out
 
 
-def largest_pose_difference(arm_ob, doc, binary, times, frame_of) -> float:
-    """Largest difference between Blender's pose (in glTF's frame) and the glTF's joints."""
-    tracks = rotation_tracks(doc, binary)
+def largest_pose_difference(arm_ob, doc, binary, times, frame_of, animation: int = 0) -> float:
+    """Largest difference between Blender's pose (in glTF's frame) and the glTF's joints,
+    playing the file's first clip (or ``animation``)."""
+    tracks = rotation_tracks(doc, binary, animation)
     worst = 0.0
     for t in times:
         set_frame(frame_of(t))

@@ -67,6 +67,7 @@ from ..core.sway_keys import (distinct_rows, hemisphere_continuous, key_frames,
 
 ROTATION_PATH = 'pose.bones["{}"].rotation_quaternion'
 AXIS_ANGLE_PATH = 'pose.bones["{}"].rotation_axis_angle'
+SCALE_PATH = 'pose.bones["{}"].scale'
 ROTATIONS = ("AXIS_ANGLE", "QUATERNION")
 SLOTTED_ACTIONS_VERSION = (4, 4, 0)
 
@@ -442,6 +443,12 @@ def read_angle_keys(arm_ob):
     action = adt.action if adt is not None else None
     if action is None or len(adt.nla_tracks) or len(adt.drivers):
         return None
+    return angle_keys_of(action, arm_ob)
+
+
+def angle_keys_of(action, arm_ob):
+    """The keys of ``action`` (active or not) when it is exactly the axis-angle layout
+    :func:`write_wind_action` writes; else None (see :func:`read_angle_keys`)."""
     prefix, suffix = 'pose.bones["', '"].rotation_axis_angle'
     pose_bones = arm_ob.pose.bones
     names, rows = [], []
@@ -501,3 +508,95 @@ def read_angle_keys(arm_ob):
     if not np.all(norms > 0):
         return None
     return AngleKeys(names, frames, axes / norms, angles, slope_in, slope_out, interpolation)
+
+
+# --- The Grow clip: uniform scale keys --------------------------------------------------------
+
+def write_scale_action(arm_obj, bone_names, times_seconds, scales, *, fps, frame_start=1,
+                       name="Tree_Grow", action=None, group_curves=True):
+    """Write uniform pose-bone scale keys ``scales`` (B, K) at ``times_seconds`` (K,) into
+    an action on ``arm_obj``: three LINEAR curves per bone (scale x, y, z keyed alike; glTF
+    plays LINEAR scale keys the same way), no cycle - growth plays once. The action's
+    frame range is the keys'. Refills ``action`` when given, like
+    :func:`write_wind_action`. Returns the action."""
+    times = np.asarray(times_seconds, dtype=np.float64)
+    values = np.asarray(scales, dtype=np.float64)
+    if times.ndim != 1 or len(times) < 2 or np.any(np.diff(times) <= 0):
+        raise ValueError("times_seconds must be (K,) strictly increasing with K >= 2")
+    if values.shape != (len(bone_names), len(times)):
+        raise ValueError(f"scales must have shape {(len(bone_names), len(times))}, "
+                         f"got {values.shape}")
+    if not np.all(np.isfinite(values)) or not np.all(values > 0):
+        raise ValueError("scales must be finite and positive")
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    _pose_bones(arm_obj, bone_names)
+    frames = key_frames(times, fps, frame_start)
+    co = _key_coordinates(frames, np.repeat(values[..., None], 3, axis=-1))
+    if action is None:
+        action = bpy.data.actions.new(name)
+    factory = _slotted_curve_factory if uses_slotted_actions() else _legacy_curve_factory
+    new_curves, slot = factory(action, arm_obj, group_curves, (SCALE_PATH, (0, 1, 2)))
+    curves = [new_curves(bone_name) for bone_name in bone_names]
+    keys = _KeyFill(len(times), 'LINEAR')
+    for b, bone_curves in enumerate(curves):
+        for i, fcurve in enumerate(bone_curves):
+            points = fcurve.keyframe_points
+            points.add(keys.count)
+            points.foreach_set("co", co[b, i])
+            if not keys.interpolation_preset:
+                points.foreach_set("interpolation", keys.interpolation)
+            fcurve.update()
+    action.use_frame_range = True
+    action.frame_start = float(frames[0])
+    action.frame_end = float(frames[-1])
+    action.use_cyclic = False
+    _assign(arm_obj, action, slot)
+    return action
+
+
+class ScaleKeys:
+    """The keys of a Grow action: ``bones`` (B,) names, ``frames`` (K,), ``scales`` (B, K)
+    uniform scale, LINEAR."""
+
+    def __init__(self, bones, frames, scales):
+        self.bones, self.frames, self.scales = bones, frames, scales
+
+
+def scale_keys_of(action, arm_ob):
+    """The keys of ``action`` when it is exactly the layout :func:`write_scale_action`
+    writes (three LINEAR scale curves per bone keyed alike at the same frames on every
+    bone, no modifiers); else None."""
+    prefix, suffix = 'pose.bones["', '"].scale'
+    linear = _enum_value(bpy.types.Keyframe, "interpolation", 'LINEAR')
+    per_bone, frames = {}, None
+    for fcurve in action_fcurves(action, arm_ob):
+        path = fcurve.data_path
+        if (not path.startswith(prefix) or not path.endswith(suffix) or fcurve.mute
+                or len(fcurve.modifiers) or fcurve.array_index not in (0, 1, 2)):
+            return None
+        name = path[len(prefix):-len(suffix)]
+        if name not in arm_ob.pose.bones:
+            return None
+        points = fcurve.keyframe_points
+        count = len(points)
+        co = _curve_array(points, "co", count)
+        interp = np.empty(count, np.uint8)
+        points.foreach_get("interpolation", interp)
+        if count < 2 or np.any(interp[:-1] != linear):
+            return None
+        if frames is None:
+            frames = co[:, 0]
+        elif not np.array_equal(co[:, 0], frames):
+            return None
+        per_bone.setdefault(name, {})[fcurve.array_index] = co[:, 1]
+    if not per_bone:
+        return None
+    names, rows = [], []
+    for name, channels in per_bone.items():
+        if len(channels) != 3 or not (np.array_equal(channels[0], channels[1])
+                                      and np.array_equal(channels[0], channels[2])):
+            return None
+        names.append(name)
+        rows.append(channels[0])
+    return ScaleKeys(names, frames, np.array(rows))

@@ -14,20 +14,17 @@ import time
 import bpy
 
 from ..core import build_tree
-from ..core.wind import rest_space_axes
 from ..core.params import TreeGrowthProperties
-from . import animation, armature, materials, mesh, render_settings
+from . import armature, clip_tracks, materials, mesh, render_settings
 from .properties import params_into
 
 PART_KEY = "treegen_part"   # custom property on our mesh objects: "mesh", "lod", "branch"
 PART_INDEX_KEY = "treegen_part_index"   # LOD level or branch UID
-WIND_KEY = "treegen_wind"   # custom property on our wind action
+WIND_KEY = clip_tracks.WIND_KEY   # custom property on our clip actions
 # Channel groups per bone make Blender's (quadratic) F-curve creation 2-3.5x dearer; above
 # this many bones the wind curves are left ungrouped (W-large: 1.8 s -> about 0.5 s).
 GROUPED_BONES_LIMIT = 500
-# The wind's layout: one angle curve per bone about the bone's constant sway axis (a quarter
-# of the quaternion layout's curves; see blender/animation.py).
-WIND_ROTATION = 'AXIS_ANGLE'
+WIND_ROTATION = clip_tracks.WIND_ROTATION
 # A tree with more bones than this gets its (single, full-detail) mesh as several objects,
 # Tree_Mesh, Tree_Mesh_2, ..., of whole branches and at most this many bones each: Blender's
 # vertex-group creation is quadratic in the groups of one object (W-huge, 62,000 bones: the
@@ -261,24 +258,9 @@ def _refresh_materials(mats, params, ledger):
 
 
 def _write_wind(context, arm_ob, model, ledger):
-    current = arm_ob.animation_data.action if arm_ob.animation_data else None
-    ours = current if current is not None and WIND_KEY in current else None
-    if model.wind is None:
-        if ours is not None:
-            arm_ob.animation_data.action = None
-            if ours.users == 0:
-                bpy.data.actions.remove(ours)
-        return
-    scene = context.scene
-    fps = scene.render.fps / scene.render.fps_base
-    action = animation.write_wind_action(
-        arm_ob, model.bones.names, model.wind.times, model.wind.quaternions, fps=fps,
-        frame_start=scene.frame_start, name="Tree_Wind", action=ours,
-        group_curves=len(model.bones) <= GROUPED_BONES_LIMIT, rotation=WIND_ROTATION,
-        axes=rest_space_axes(model.bones, model.wind.axis))
-    if ours is None:
-        ledger.add(action)
-        action[WIND_KEY] = True
+    """Every clip of the model (the wind loop and any others; blender/clip_tracks.py)."""
+    clip_tracks.write_clips(context, arm_ob, model, ledger,
+                            group_curves=len(model.bones) <= GROUPED_BONES_LIMIT)
 
 
 def _drop_old(arm_ob, old_arm, old_parts, old_meshes, reused):
@@ -317,7 +299,5 @@ def convert_to_plain_rig(arm_ob):
     for part in tree_parts(arm_ob):
         del part[PART_KEY]
         part.pop(PART_INDEX_KEY, None)
-    action = arm_ob.animation_data.action if arm_ob.animation_data else None
-    if action is not None and WIND_KEY in action:
-        del action[WIND_KEY]
+    clip_tracks.convert_to_plain(arm_ob)
     arm_ob.property_unset("treegen")

@@ -1,19 +1,19 @@
-"""build_tree: parameters -> a complete tree model (growth, skeleton, mesh, wind)."""
+"""build_tree: parameters -> a complete tree model (growth, skeleton, mesh, animation clips)."""
 
 from __future__ import annotations
 
 import dataclasses
 import time
 
+from .clips import build_clips
 from .growth import grow
 from .lod import build_lods
 from .mesh import build_mesh
-from .model import FROND, TreeModel
+from .model import FROND, TreeModel, WindKeys
 from .params import TreeGrowthProperties
 from .skeleton import build_skeleton
 from .skin import with_smooth_joints
 from .vertex_wind import with_vertex_wind
-from .wind import build_wind
 
 
 def build_tree(params: TreeGrowthProperties) -> TreeModel:
@@ -33,7 +33,8 @@ def build_tree(params: TreeGrowthProperties) -> TreeModel:
         with_vertex_wind([mesh] + lods, nodes, used.max_iteration_count)
     if used.smooth_joints > 0:
         with_smooth_joints([mesh] + lods, nodes, bones, governing, used.smooth_joints)
-    wind = build_wind(bones, used) if used.wind_enabled else None
+    clips = build_clips(bones, nodes, used)
+    wind = next((clip for clip in clips if isinstance(clip, WindKeys)), None)
     stats = {
         "nodes": len(nodes),
         "branches": len(branches.begin),
@@ -46,4 +47,4 @@ def build_tree(params: TreeGrowthProperties) -> TreeModel:
         "core_seconds": time.perf_counter() - started,
     }
     return TreeModel(params=used, nodes=nodes, branches=branches, bones=bones, mesh=mesh,
-                     lods=lods, wind=wind, stats=stats)
+                     lods=lods, wind=wind, clips=clips, stats=stats)

@@ -121,6 +121,20 @@ class WindKeys:
     quaternions: np.ndarray     # (B, K, 4) float64 (w, x, y, z)
     period: float
     axis: np.ndarray            # (3,) float64 sway axis in tree space (up x wind)
+    name: str = "breeze"        # the clip (core/clip_list.py): calm, breeze or storm
+
+
+@dataclass
+class GrowKeys:
+    """The Grow clip (core/grow_clip.py): per bone, its uniform pose scale over the clip,
+    relative to its parent's (scale is inherited), from a seedling to the rest pose (the
+    last key is exactly 1)."""
+
+    times: np.ndarray           # (K,) float64 seconds, 0 .. duration
+    scales: np.ndarray          # (B, K) float64 local uniform scale
+    world: np.ndarray           # (B, K) float64 the world scale each bone is keyed to reach
+    duration: float
+    name: str = "grow"
 
 
 @dataclass
@@ -131,5 +145,7 @@ class TreeModel:
     bones: Skeleton
     mesh: MeshArrays
     wind: WindKeys | None
+    # Every clip in animation_clips order (WindKeys, GrowKeys); wind is the first wind clip.
+    clips: list = field(default_factory=list)
     lods: list = field(default_factory=list)   # MeshArrays of levels 1..N; mesh is level 0
     stats: dict = field(default_factory=dict)

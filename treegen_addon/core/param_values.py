@@ -16,6 +16,7 @@ import math
 import struct
 from typing import Any
 
+from .clip_list import parse_clip_list
 from .numbers import value_text
 
 
@@ -224,6 +225,10 @@ def _relation_problems(p) -> list[str]:
         if p.lod > 0 and p.one_object_per_branch:
             problems.append("lod: levels of detail need the single mesh; switch "
                             "one_object_per_branch off or set lod to 0")
+        try:
+            parse_clip_list(p.animation_clips)
+        except ValueError as error:
+            problems.append(f"animation_clips {p.animation_clips!r}: {error}")
         w = p.wind_direction
         wl = _length(w)
         if wl < 1e-9:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from . import param_values, textures
+from .clip_list import CLIPS, DEFAULT_CLIPS
 from .param_values import ParameterError, coerce, field_kind, range_text  # noqa: F401 (re-exported)
 
 # UI sections, in drawing order (the redo panel and the N-panel draw one sub-panel each).
@@ -292,6 +293,38 @@ class TreeGrowthProperties:
     wind_keys: int = _p(
         20, "Rotation keys per bone over one loop (first and last are equal)", section="Wind",
         lo=3, hi=1000, seed_name="20 keys (BuildNodeAnimation)")
+    # Animation clips (issue 22): named wind clips and a Grow clip beside today's loop,
+    # which is Breeze (wind_strength, wind_period). core/clips.py builds them.
+    animation_clips: str = _p(
+        DEFAULT_CLIPS, "Animation clips the tree gets, comma-separated, from "
+        + ", ".join(CLIPS) + ": each its own action (the first active, the others on muted "
+        "NLA tracks) and its own glTF animation and FBX take. Breeze is the wind above; "
+        "wind clips need wind_enabled", section="Wind")
+    wind_gustiness: float = _p(
+        0.0, "Breeze's gusts: 0 sways evenly; above 0 one loop holds three sways whose "
+        "strength surges and settles by this much", section="Wind", lo=0.0, hi=1.0)
+    calm_strength: float = _p(
+        8.0, "Calm clip: sway angle at the deepest iteration", section="Wind", unit="deg",
+        lo=0.0, hi=180.0)
+    calm_period: float = _p(
+        14.0, "Calm clip: length of one sway", section="Wind", unit="s", lo=0.01, hi=3600.0)
+    calm_gustiness: float = _p(
+        0.0, "Calm clip: gusts (see wind_gustiness)", section="Wind", lo=0.0, hi=1.0)
+    storm_strength: float = _p(
+        55.0, "Storm clip: sway angle at the deepest iteration at a gust's peak",
+        section="Wind", unit="deg", lo=0.0, hi=180.0)
+    storm_period: float = _p(
+        4.0, "Storm clip: length of one sway (the loop holds three when gusty)",
+        section="Wind", unit="s", lo=0.01, hi=3600.0)
+    storm_gustiness: float = _p(
+        0.6, "Storm clip: how far the sway's strength falls between gusts (0: even)",
+        section="Wind", lo=0.0, hi=1.0)
+    grow_duration: float = _p(
+        8.0, "Grow clip: seconds from a seedling at the root to the full tree",
+        section="Wind", unit="s", lo=0.1, hi=3600.0)
+    grow_keys: int = _p(
+        25, "Grow clip: scale keys per bone (the last is the rest pose)", section="Wind",
+        lo=2, hi=1000)
 
     # --- Materials ---------------------------------------------------------------------
     bark_kind: str = _p(

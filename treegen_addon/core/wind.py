@@ -9,6 +9,7 @@ Blender's pose-bone quaternions are.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -16,6 +17,54 @@ from .model import Skeleton, WindKeys
 from .params import UP, TreeGrowthProperties
 
 OVERSHOOT = 0.25
+# A gusty loop holds this many sways under one surge of its strength envelope, so the crown
+# surges and settles within a loop that still closes exactly.
+GUST_SWAYS = 3
+
+
+@dataclass(frozen=True)
+class Sway:
+    """One wind clip's settings: ``strength`` (degrees at the deepest iteration), ``period``
+    (seconds per sway) and ``gustiness`` (0: even; up to 1: the strength falls to
+    1 - gustiness between gusts)."""
+
+    name: str
+    strength: float
+    period: float
+    gustiness: float = 0.0
+
+    @property
+    def sways(self) -> int:
+        return GUST_SWAYS if self.gustiness else 1
+
+    def keys(self, keys_per_sway: int) -> int:
+        """Keys over one loop: ``keys_per_sway`` per sway, the sways sharing their ends."""
+        return (keys_per_sway - 1) * self.sways + 1
+
+    @property
+    def loop(self) -> float:
+        """Seconds of one loop."""
+        return self.period * self.sways
+
+
+def breeze(p: TreeGrowthProperties) -> Sway:
+    """Today's loop: wind_strength, wind_period, wind_gustiness."""
+    return Sway("breeze", p.wind_strength, p.wind_period, p.wind_gustiness)
+
+
+def sway_of(p: TreeGrowthProperties, name: str) -> Sway:
+    """The settings of wind clip ``name`` (calm, breeze, storm) from the parameters."""
+    if name == "breeze":
+        return breeze(p)
+    return Sway(name, getattr(p, f"{name}_strength"), getattr(p, f"{name}_period"),
+                getattr(p, f"{name}_gustiness"))
+
+
+def gust_envelope(t: float, gustiness: float) -> float:
+    """The strength factor at loop fraction ``t``: 1 - gustiness at the loop's ends, rising
+    to 1 at mid-loop and settling again (one raised cosine: it loops smoothly)."""
+    surge = (1.0 - math.cos(2.0 * math.pi * t)) / 2.0
+    return 1.0 - gustiness * (1.0 - surge)
 
 
 def sway_axis(wind_direction) -> np.ndarray:
@@ -24,20 +73,28 @@ def sway_axis(wind_direction) -> np.ndarray:
     return axis / math.sqrt(float(axis @ axis))
 
 
-def sway_half_angle_cos_sin(iteration: np.ndarray, p: TreeGrowthProperties):
+def sway_half_angle_cos_sin(iteration: np.ndarray, p: TreeGrowthProperties,
+                            sway: "Sway | None" = None):
     """(B, K) cos and sin of half the sway angle, per bone and key.
 
     The angle depends only on the bone's iteration, so it is computed once per distinct
-    iteration, with libm (numpy's trigonometry differs between numpy builds)."""
-    keys = p.wind_keys
+    iteration, with libm (numpy's trigonometry differs between numpy builds). ``sway``
+    (default: Breeze, the chapter's loop) sets the strength and the gusts; a gusty clip's
+    loop holds GUST_SWAYS sways, each keyed as densely as the even loop."""
+    sway = sway or breeze(p)
+    sways = sway.sways
+    keys = sway.keys(p.wind_keys)
     t = [k / (keys - 1) for k in range(keys)]
     levels, inverse = np.unique(iteration, return_inverse=True)
     table = np.empty((2, len(levels), keys))
     for row, level in enumerate(levels.tolist()):
         movement = level / p.max_iteration_count   # and the delay is -movement
         for k, tk in enumerate(t):
-            cycle = (math.cos((tk - movement) * 2.0 * math.pi) + 1.0) / 2.0
-            half = math.radians((cycle - OVERSHOOT) * movement * p.wind_strength) / 2.0
+            cycle = (math.cos((tk * sways - movement) * 2.0 * math.pi) + 1.0) / 2.0
+            angle = (cycle - OVERSHOOT) * movement * sway.strength
+            if sway.gustiness:
+                angle *= gust_envelope(tk, sway.gustiness)
+            half = math.radians(angle) / 2.0
             table[0, row, k], table[1, row, k] = math.cos(half), math.sin(half)
     table[:, :, -1] = table[:, :, 0]  # the loop closes exactly, not to a rounding error
     return table[0][inverse.reshape(-1)], table[1][inverse.reshape(-1)]
@@ -52,12 +109,16 @@ def rest_space_axes(bones: Skeleton, axis) -> np.ndarray:
     return local_axis
 
 
-def build_wind(bones: Skeleton, p: TreeGrowthProperties) -> WindKeys:
+def build_wind(bones: Skeleton, p: TreeGrowthProperties, sway: Sway | None = None) -> WindKeys:
+    """The keys of one wind clip (default: Breeze, the chapter's loop)."""
+    sway = sway or breeze(p)
     axis = sway_axis(p.wind_direction)
     local_axis = rest_space_axes(bones, axis)
-    cos, sin = sway_half_angle_cos_sin(bones.iteration, p)
+    cos, sin = sway_half_angle_cos_sin(bones.iteration, p, sway)
     quats = np.empty(cos.shape + (4,))
     quats[..., 0] = cos
     quats[..., 1:] = local_axis[:, None, :] * sin[..., None]
-    times = np.arange(p.wind_keys) / (p.wind_keys - 1) * p.wind_period
-    return WindKeys(times=times, quaternions=quats, period=p.wind_period, axis=axis)
+    keys = sway.keys(p.wind_keys)
+    times = np.arange(keys) / (keys - 1) * sway.loop
+    return WindKeys(times=times, quaternions=quats, period=sway.loop, axis=axis,
+                    name=sway.name)

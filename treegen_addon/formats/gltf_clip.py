@@ -1,4 +1,5 @@
-"""The wind clip of a glTF file, written by TreeGen from the rig's angle keys.
+"""The animation clips of a glTF file, written by TreeGen from the rig's keys: the wind clips' angle keys
+(rotation channels) and the Grow clip's scale keys (scale channels), one named animation each.
 
 The tree's pose bones turn about one constant axis each, and one F-curve per bone keys the
 angle (``blender/animation.py``). Blender's glTF exporter samples such bones every frame,
@@ -96,20 +97,60 @@ def add_wind_clip(path: Path, fmt: str, keys, fps: float, name: str = "Wind") ->
     """Add the clip of ``keys`` (``blender.animation.AngleKeys``) to the glTF file at
     ``path`` (``fmt`` 'glb' or 'gltf'), played at ``fps`` frames per second from t = 0 at
     the first key."""
+    add_clips(path, fmt, [(name, keys)], fps)
+
+
+def add_clips(path: Path, fmt: str, clips, fps: float) -> None:
+    """Add one named animation per ``(name, keys)`` of ``clips``, in order: rotation
+    channels for a wind clip's ``AngleKeys``, LINEAR scale channels for the Grow clip's
+    ``ScaleKeys`` (``blender.animation``); each clip's time starts at 0 at its first key.
+    The file is read and written once."""
     path = Path(path)
     doc, binary = gltf_json.read(path, fmt, binary=True)
-    nodes = doc["nodes"]
     index = joint_nodes(doc)
-    missing = [b for b in keys.bones if b not in index]
-    if missing:
-        raise ValueError(f"{path}: no joint nodes for bones {missing[:5]}")
-    targets = [index[b] for b in keys.bones]
+    for name, keys in clips:
+        missing = [b for b in keys.bones if b not in index]
+        if missing:
+            raise ValueError(f"{path}: no joint nodes for bones {missing[:5]}")
+        targets = [index[b] for b in keys.bones]
+        if hasattr(keys, "scales"):
+            _add_scale_animation(doc, binary, targets, keys, float(fps), name)
+        else:
+            _add_rotation_animation(doc, binary, targets, keys, float(fps), name)
+    doc["buffers"][0]["byteLength"] = len(binary)
+    rank = {key: i for i, key in enumerate(ORDER)}
+    doc = dict(sorted(doc.items(), key=lambda item: rank.get(item[0], len(ORDER))))
+    gltf_json.write(path, fmt, doc, binary)
+
+
+def _time_accessor(doc, binary, frames, per_second) -> int:
+    times32 = ((frames - frames[0]) / per_second).astype(np.float32)
+    view = _append(doc, binary, times32)
+    return _accessor(doc, view, 0, len(times32), "SCALAR", min=[float(times32[0])],
+                     max=[float(times32[-1])])
+
+
+def _add_animation(doc, binary, targets, out, time_acc, interpolation, path, name):
+    """One animation: a sampler and a channel per target node, over the rows of ``out``
+    (B, n, components)."""
+    out_view = _append(doc, binary, out)
+    stride = out.shape[1] * out.shape[2] * 4
+    kind = {3: "VEC3", 4: "VEC4"}[out.shape[2]]
+    samplers, channels = [], []
+    for b, node in enumerate(targets):
+        acc = _accessor(doc, out_view, b * stride, out.shape[1], kind)
+        samplers.append({"input": time_acc, "interpolation": interpolation, "output": acc})
+        channels.append({"sampler": b, "target": {"node": node, "path": path}})
+    doc.setdefault("animations", []).append(
+        {"channels": channels, "name": name, "samplers": samplers})
+
+
+def _add_rotation_animation(doc, binary, targets, keys, per_second, name) -> None:
+    nodes = doc["nodes"]
     rest = np.array([nodes[n].get("rotation", [0.0, 0.0, 0.0, 1.0]) for n in targets])
-    per_second = float(fps)
     value, tan_in, tan_out = clip_samples(rest, keys.axes, keys.angles,
                                           keys.slope_in * per_second,
                                           keys.slope_out * per_second)
-    times = (keys.frames - keys.frames[0]) / per_second
     B, K = keys.angles.shape
     if keys.interpolation == 'BEZIER':
         tan_in[:, 0] = 0.0
@@ -119,20 +160,13 @@ def add_wind_clip(path: Path, fmt: str, keys, fps: float, name: str = "Wind") ->
     else:
         out = value
         interpolation = "LINEAR"
-    times32 = times.astype(np.float32)
-    time_view = _append(doc, binary, times32)
-    time_acc = _accessor(doc, time_view, 0, K, "SCALAR", min=[float(times32[0])],
-                         max=[float(times32[-1])])
-    out_view = _append(doc, binary, out)
-    stride = out.shape[1] * 16
-    samplers, channels = [], []
-    for b, node in enumerate(targets):
-        acc = _accessor(doc, out_view, b * stride, out.shape[1], "VEC4")
-        samplers.append({"input": time_acc, "interpolation": interpolation, "output": acc})
-        channels.append({"sampler": b, "target": {"node": node, "path": "rotation"}})
-    doc.setdefault("animations", []).append(
-        {"channels": channels, "name": name, "samplers": samplers})
-    doc["buffers"][0]["byteLength"] = len(binary)
-    rank = {key: i for i, key in enumerate(ORDER)}
-    doc = dict(sorted(doc.items(), key=lambda item: rank.get(item[0], len(ORDER))))
-    gltf_json.write(path, fmt, doc, binary)
+    time_acc = _time_accessor(doc, binary, keys.frames, per_second)
+    _add_animation(doc, binary, targets, out, time_acc, interpolation, "rotation", name)
+
+
+def _add_scale_animation(doc, binary, targets, keys, per_second, name) -> None:
+    """The Grow clip: uniform scale keys, LINEAR (Blender's linear keys, component by
+    component, are glTF's LINEAR scale)."""
+    out = np.repeat(np.asarray(keys.scales, np.float64)[..., None], 3, axis=-1)
+    time_acc = _time_accessor(doc, binary, keys.frames, per_second)
+    _add_animation(doc, binary, targets, out, time_acc, "LINEAR", "scale", name)

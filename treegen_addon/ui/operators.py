@@ -8,7 +8,7 @@ import random
 import bpy
 
 from ..formats import presets
-from ..blender import build, render_settings
+from ..blender import build, clip_tracks, render_settings
 from ..blender.render_settings import raised_text
 from ..blender.properties import (parameter_annotations, params_from, params_into,
                                   updates_muted)
@@ -181,6 +181,31 @@ class OBJECT_OT_treegen_convert(_ActiveTreeOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+class OBJECT_OT_treegen_set_clip(_ActiveTreeOperator, bpy.types.Operator):
+    """Make this clip the tree's active action; the one playing before goes to a muted NLA
+    track of its own"""
+
+    bl_idname = "object.treegen_set_clip"
+    bl_label = "Play Clip"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    clip: bpy.props.StringProperty(name="Clip", description="calm, breeze, storm or grow")
+
+    def execute(self, context):
+        arm_ob = context.active_object
+        try:
+            clip_tracks.set_active_clip(arm_ob, self.clip)
+        except KeyError as err:
+            self.report({'ERROR'}, str(err.args[0]))
+            return {'CANCELLED'}
+        action = arm_ob.animation_data.action
+        start, end = (int(round(f)) for f in action.frame_range)
+        if end - 1 > start:   # the scene plays the clip (a wind loop wraps before its last key)
+            last = end - 1 if action.use_cyclic else end
+            context.scene.frame_start, context.scene.frame_end = start, last
+        return {'FINISHED'}
+
+
 class OBJECT_OT_treegen_load_preset(_ActiveTreeOperator, bpy.types.Operator):
     """Load a preset into the active tree and regenerate it"""
 
@@ -259,6 +284,7 @@ classes = (
     OBJECT_OT_treegen_fit_render_settings,
     OBJECT_OT_treegen_new_seed,
     OBJECT_OT_treegen_convert,
+    OBJECT_OT_treegen_set_clip,
     OBJECT_OT_treegen_load_preset,
     OBJECT_OT_treegen_save_preset,
     OBJECT_OT_treegen_delete_preset,

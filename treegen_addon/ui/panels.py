@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import bpy
 
-from ..blender import build
+from ..blender import build, clip_tracks
+from ..core.clip_list import clip_title
 from . import live
 from .operators import draw_parameter_sections, needs_more_bounces
 
@@ -42,6 +43,7 @@ class VIEW3D_PT_treegen(bpy.types.Panel):
             box.label(text=settings.last_error[:200])
         self._draw_render_settings(layout, context, ob)
         self._draw_stats(layout, settings.stats())
+        self._draw_clips(layout, ob)
         row = layout.row(align=True)
         row.operator_menu_enum("object.treegen_load_preset", "preset", text="Load Preset")
         row.operator("object.treegen_save_preset", text="", icon='ADD')
@@ -60,6 +62,20 @@ class VIEW3D_PT_treegen(bpy.types.Panel):
         box.label(text=f"Cycles transparent bounces: {low[0]}, this tree needs {low[1]}",
                   icon='ERROR')
         box.operator("object.treegen_fit_render_settings", icon='SHADING_RENDERED')
+
+    @staticmethod
+    def _draw_clips(layout, ob):
+        """One button per clip the tree has (more than one): the active one pressed."""
+        names = clip_tracks.clip_names(ob)
+        if len(names) < 2:
+            return
+        active = clip_tracks.active_clip(ob)
+        layout.label(text="Animation clip:")
+        row = layout.row(align=True)
+        for name in names:
+            op = row.operator("object.treegen_set_clip", text=clip_title(name),
+                              depress=name == active)
+            op.clip = name
 
     @staticmethod
     def _draw_stats(layout, stats):

@@ -17,9 +17,9 @@ from pathlib import Path
 import bpy
 
 from ...formats import failures, gltf_json, records
+from .. import clip_tracks
 from ..materials import fbx_opacity_links
 from .options import fbx_options, gltf_options
-from .scene import wind_action
 
 GLTF_ANIMATION_NAME = "Wind"
 # FBX headers carry a creation time; a fixed one makes the bytes repeatable.
@@ -58,33 +58,42 @@ def _gltf_embedded_allowed():
 
 
 def write_gltf(path: Path, fmt: str, arm_ob) -> None:
-    """The tree as glTF. A rig with TreeGen's axis-angle wind (one angle curve per bone,
-    nothing else animated) is exported without animation and gets its clip from
-    ``gltf_clip`` - quaternion keys at TreeGen's key times; Blender's exporter would sample
-    axis-angle bones every frame. Anything else (a rig the user keyed further, for
-    instance) goes through Blender's exporter with animation, sampled every frame when a
-    pose bone is not in quaternion mode: unsampled, the exporter turns an angle-only
-    axis-angle curve into wrong rotations (measured: 0.5 off)."""
-    from .. import animation
+    """The tree as glTF. A rig with only TreeGen's clips (axis-angle wind: one angle curve
+    per bone; Grow: uniform scale keys; the first clip active, the others on TreeGen's
+    muted NLA tracks) is exported without animation and gets its clips from ``gltf_clip``,
+    one named animation each - quaternion keys at TreeGen's key times; Blender's exporter
+    would sample axis-angle bones every frame. Anything else (a rig the user keyed
+    further, for instance) goes through Blender's exporter with animation, sampled every
+    frame when a pose bone is not in quaternion mode: unsampled, the exporter turns an
+    angle-only axis-angle curve into wrong rotations (measured: 0.5 off)."""
     from ...formats import gltf_clip, gltf_tangents
-    keys = animation.read_angle_keys(arm_ob) if not _other_animation(arm_ob) else None
+    clips = clip_tracks.export_clips(arm_ob) if not _other_animation(arm_ob) else None
     options = gltf_options(fmt)
-    if keys is not None:
+    if clips is not None:
         options["export_animations"] = False
     elif any(b.rotation_mode != 'QUATERNION' for b in arm_ob.pose.bones):
         options["export_force_sampling"] = True
-    with _renamed(wind_action(arm_ob), GLTF_ANIMATION_NAME), _gltf_embedded_allowed():
+    with _clips_renamed(arm_ob), _gltf_embedded_allowed():
         result = bpy.ops.export_scene.gltf(filepath=str(path), **options)
     _check(result, "glTF exporter")
     # MikkTSpace leaves a zero tangent where a branch tip's UVs collapse (a validator error).
     gltf_tangents.repair_zero_tangents(path, fmt)
-    if keys is not None:
+    if clips is not None:
         render = bpy.context.scene.render
-        gltf_clip.add_wind_clip(path, fmt, keys, render.fps / render.fps_base,
-                                GLTF_ANIMATION_NAME)
+        gltf_clip.add_clips(path, fmt, clips, render.fps / render.fps_base)
     if len([b for b in arm_ob.data.bones if b.parent is None]) > 1:
         # Several trunks: the exporter keeps the armature node and hangs the meshes on it.
         gltf_json.edit(path, fmt, gltf_json.hoist_skinned_meshes)
+
+
+@contextlib.contextmanager
+def _clips_renamed(arm_ob):
+    """Every clip's action called by its export name for the duration (glTF and FBX name
+    the clip after the action): Wind for the one default loop, else Calm, Storm, ..."""
+    with contextlib.ExitStack() as stack:
+        for action, name in clip_tracks.renamed_for_export(arm_ob):
+            stack.enter_context(_renamed(action, name))
+        yield
 
 
 def _other_animation(arm_ob) -> bool:
@@ -136,7 +145,7 @@ def _packed_images_with_file_names():
 
 
 def write_fbx(path: Path, fmt: str, arm_ob) -> None:
-    with (_renamed(wind_action(arm_ob), GLTF_ANIMATION_NAME), _fbx_fixed_time(),
+    with (_clips_renamed(arm_ob), _fbx_fixed_time(),
           _packed_images_with_file_names(), fbx_opacity_links()):
         result = bpy.ops.export_scene.fbx(filepath=str(path), **fbx_options())
     _check(result, "FBX exporter")

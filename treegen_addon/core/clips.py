@@ -1,0 +1,22 @@
+"""The animation clips of a tree, in ``animation_clips`` order: the wind clips
+(core/wind.py: Calm, Breeze, Storm) and the Grow clip (core/grow_clip.py)."""
+
+from __future__ import annotations
+
+from .clip_list import WIND_CLIPS, parse_clip_list
+from .grow_clip import build_grow
+from .model import Nodes, Skeleton
+from .params import TreeGrowthProperties
+from .wind import build_wind, sway_of
+
+
+def build_clips(bones: Skeleton, nodes: Nodes, p: TreeGrowthProperties) -> list:
+    """One WindKeys or GrowKeys per clip named; wind clips only when wind_enabled."""
+    clips = []
+    for name in parse_clip_list(p.animation_clips):
+        if name in WIND_CLIPS:
+            if p.wind_enabled:
+                clips.append(build_wind(bones, p, sway_of(p, name)))
+        else:
+            clips.append(build_grow(bones, nodes, p.grow_duration, p.grow_keys))
+    return clips
