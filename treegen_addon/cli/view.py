@@ -13,8 +13,10 @@ from the network: the server listens on 127.0.0.1 only and serves
 * ``/model/NAME``: the file (and its folder's other files, for a .gltf with a .bin);
 * ``/config.json``: the file's name and whether the page runs its checks.
 
-With ``--check DIR`` the page runs its self-checks (the clip, the skin, the shader wind,
-the levels of detail, the console) and posts them to ``/report``; the server writes
+The page lists the file's animation clips and cross-fades to the one chosen.
+
+With ``--check DIR`` the page runs its self-checks (the clip, every clip and a Calm to
+Storm cross-fade, the skin, the shader wind, the levels of detail, the console) and posts them to ``/report``; the server writes
 ``DIR/report.json`` and one PNG per case, prints where and exits - the route by which the
 test suite drives a real browser (tests/cli/test_viewer.py). No bpy here.
 """

@@ -1,5 +1,5 @@
-// The `treegen view` page: plays an exported TreeGen tree with three.js - the skeletal
-// `Wind` clip (AnimationMixer) or the shader wind from the vertex data (COLOR_0,
+// The `treegen view` page: plays an exported TreeGen tree with three.js - its skeletal
+// clips (AnimationMixer: Wind, or Calm / Breeze / Storm / Grow, cross-faded) or the shader wind from the vertex data (COLOR_0,
 // TEXCOORD_1; docs/export.md, "Shader wind (vertex data)", whose three.js snippet this is),
 // an orbit camera, a ground, and a switch between the levels of detail Tree_LOD0...
 // With config.check (treegen view --check DIR) it also runs its self-checks and posts them,
@@ -129,9 +129,37 @@ tree.traverse((o) => {
   if (g.color && g.uv1) windData = true;
 });
 
+// Clips: every animation of the file (Wind for a tree with today's one loop; Calm,
+// Breeze, Storm, Grow for a tree with several: docs/export.md). Choosing one cross-fades
+// to it (AnimationAction.crossFadeTo); the wind clips loop, Grow plays once and holds.
 const mixer = new THREE.AnimationMixer(tree);
-const clip = THREE.AnimationClip.findByName(gltf.animations, 'Wind');
-const action = clip ? mixer.clipAction(clip) : null;
+const clips = gltf.animations.slice();
+const actions = new Map(clips.map((c) => [c.name, mixer.clipAction(c)]));
+const FADE_SECONDS = 1.5;
+for (const [name, a] of actions) {
+  if (name === 'Grow') { a.setLoop(THREE.LoopOnce, 1); a.clampWhenFinished = true; }
+}
+// The clip the checks below look at first: Wind, else the first of the file.
+const clip = THREE.AnimationClip.findByName(clips, 'Wind') || clips[0] || null;
+let action = clip ? actions.get(clip.name) : null;
+
+// Switch the playing clip to ``name``, fading over ``seconds`` (0: at once), the new clip
+// from ``from`` seconds into it.
+function playClip(name, seconds = FADE_SECONDS, from = 0) {
+  const next = actions.get(name);
+  if (!next || next === action) return;
+  next.reset();
+  next.time = from;
+  next.enabled = true;
+  next.setEffectiveWeight(1);
+  next.play();
+  if (action && seconds > 0 && action.isRunning()) action.crossFadeTo(next, seconds, false);
+  else if (action) action.stop();
+  action = next;
+  for (const input of document.querySelectorAll('input[name=clip]')) {
+    input.checked = input.value === name;
+  }
+}
 
 // Ground and camera, from the first level's bounds.
 const box = new THREE.Box3().setFromObject(levels[0].object, true);
@@ -169,6 +197,18 @@ for (const input of document.querySelectorAll('input[name=wind]')) {
   input.addEventListener('change', () => setMode(input.value));
 }
 
+const clipBox = document.getElementById('clips');
+for (const c of clips) {
+  const label = document.createElement('label');
+  label.innerHTML = `<input type="radio" name="clip"> ${c.name} (${c.duration.toFixed(1)} s)`;
+  const input = label.querySelector('input');
+  input.value = c.name;
+  input.checked = c === clip;
+  input.addEventListener('change', () => { setMode('skeletal'); playClip(c.name); });
+  clipBox.append(label, document.createElement('br'));
+}
+if (!clips.length) clipBox.hidden = true;
+
 let shown = 0;
 function setLevel(k) {
   shown = k;
@@ -190,7 +230,8 @@ tree.traverse((o) => {
   if (o.isSkinnedMesh) for (const b of o.skeleton.bones) if (!bones.includes(b)) bones.push(b);
 });
 say(`${bones.length} bones, ${levels.length} level(s)` +
-    (clip ? `, Wind clip ${clip.duration.toFixed(2)} s` : ', no Wind clip') +
+    (clips.length ? `, clips ${clips.map((c) => `${c.name} ${c.duration.toFixed(2)} s`).join(', ')}`
+                  : ', no clip') +
     (windData ? ', shader-wind data' : ', no shader-wind data'));
 
 // --- self-checks (--check) ----------------------------------------------------------------
@@ -249,6 +290,98 @@ function restPose() {
   if (action) action.stop();
   for (const o of levels.flatMap((l) => l.meshes)) if (o.isSkinnedMesh) o.skeleton.pose();
   tree.updateMatrixWorld(true);
+}
+
+// The tips of the crown: the 5% of bones farthest from the root at rest (at least 3).
+function crownBones() {
+  restPose();
+  const root = new THREE.Vector3(centre.x, box.min.y, centre.z);
+  const at = bones.map((b) => b.getWorldPosition(new THREE.Vector3()).distanceTo(root));
+  const order = bones.map((b, i) => i).sort((i, j) => at[j] - at[i]);
+  return order.slice(0, Math.max(3, Math.floor(bones.length / 20))).map((i) => bones[i]);
+}
+const positions = (list) => {
+  tree.updateMatrixWorld(true);
+  return list.map((b) => b.getWorldPosition(new THREE.Vector3()));
+};
+const largestStep = (a, b) => a.reduce((m, p, i) => Math.max(m, p.distanceTo(b[i])), 0);
+
+function clipChecks() {
+  const out = [];
+  for (const c of clips) {
+    for (const a of actions.values()) a.stop();
+    restPose();
+    const a = actions.get(c.name);
+    a.reset().play();
+    mixer.setTime(0);
+    const quat0 = poseOf(), scale0 = bones.map((b) => b.scale.x);
+    let angle = 0, scale = 0;
+    for (let k = 1; k <= 12; k++) {
+      mixer.setTime(c.duration * k / 12.5);
+      angle = Math.max(angle, maxAngle(quat0, poseOf()));
+      scale = Math.max(scale, ...bones.map((b, i) => Math.abs(b.scale.x - scale0[i])));
+    }
+    const paths = [...new Set(c.tracks.map((t) => t.name.split('.').pop()))].sort();
+    out.push({ name: c.name, duration: c.duration, tracks: c.tracks.length, paths,
+               max_angle: angle, max_scale_change: scale });
+    a.stop();
+  }
+  return out;
+}
+
+function crossFadeCheck() {
+  const crown = crownBones();
+  const dt = 1 / 60;
+  const calm = actions.get('Calm'), storm = actions.get('Storm');
+  // A frame's motion: the largest step of the crown tips while each clip plays alone.
+  let frameMotion = 0;
+  for (const a of [calm, storm]) {
+    for (const b of actions.values()) b.stop();
+    a.reset().play();
+    mixer.setTime(0);
+    let last = positions(crown);
+    const steps = Math.ceil(a.getClip().duration / dt);
+    for (let k = 0; k < steps; k++) {
+      mixer.update(dt);
+      const now = positions(crown);
+      frameMotion = Math.max(frameMotion, largestStep(last, now));
+      last = now;
+    }
+  }
+  // The fade: Calm plays a while, then crossFadeTo(Storm) over FADE_SECONDS, into the
+  // storm's gust (its mid-loop, where its pose is farthest from Calm's).
+  const into = storm.getClip().duration / 2;
+  for (const b of actions.values()) b.stop();
+  calm.reset().play();
+  mixer.setTime(0);
+  mixer.update(1.3);
+  action = calm;
+  let last = positions(crown);
+  playClip('Storm', FADE_SECONDS, into);
+  let fadeStep = 0, stormWeight = 0;
+  const steps = Math.ceil((FADE_SECONDS + 0.5) / dt);
+  for (let k = 0; k < steps; k++) {
+    mixer.update(dt);
+    const now = positions(crown);
+    fadeStep = Math.max(fadeStep, largestStep(last, now));
+    last = now;
+  }
+  stormWeight = storm.getEffectiveWeight();
+  const calmWeight = calm.isRunning() ? calm.getEffectiveWeight() : 0;
+  // The same moment switched without a fade: the jump the fade avoids.
+  for (const b of actions.values()) b.stop();
+  calm.reset().play();
+  mixer.setTime(0);
+  mixer.update(1.3);
+  const before = positions(crown);
+  calm.stop();
+  storm.reset().play();
+  storm.time = into;
+  mixer.update(0);
+  const switchJump = largestStep(before, positions(crown));
+  return { crown_bones: crown.length, frame_motion: frameMotion, fade_max_step: fadeStep,
+           switch_jump: switchJump, fade_seconds: FADE_SECONDS, storm_weight: stormWeight,
+           calm_weight: calmWeight };
 }
 
 async function runChecks() {
@@ -445,6 +578,13 @@ async function runChecks() {
     setLevel(k);
     report.screenshots[`lod${levels[k].n}`] = (pixels(), shot());
   }
+
+  // Every clip plays (its bones move), and a cross-fade from Calm to Storm moves the crown
+  // continuously: no step of the fade is bigger than a frame's motion of either clip.
+  report.clips = clipChecks();
+  if (actions.has('Calm') && actions.has('Storm')) report.crossfade = crossFadeCheck();
+  for (const a of actions.values()) a.stop();
+  action = clip ? actions.get(clip.name) : null;
 
   // The skeletal wind mid-clip, first level, with the ground.
   setLevel(0);
