@@ -49,7 +49,9 @@ Per sample (one seed = one sample) it measures:
   with ``floor_vgroups_parts`` for ``floor_vgroups``). The floor runs first, in a clean scene.
 
 After the workloads it prints the leaf cards' overdraw per leaf kind, full quad and cut-out
-(bench/cards.py, written to ``out/bench-cards.json``: shares of card area, not timed).
+(bench/cards.py, written to ``out/bench-cards.json``: shares of card area, not timed), and
+on the full run, after the batch throughput, what each animation clip costs on W-large
+(bench/clips.py, ``out/bench-clips.json``).
 
 ``out/bench.json`` is a list with one object per workload::
 
@@ -868,6 +870,9 @@ def main(argv=None) -> int:
                                                    or args.seeds or args.core_only)):
         import throughput
         print(throughput.table(throughput.measure(out_dir, log)))
+        print()
+        import clips
+        print(clips.table(clips.measure(LARGE, 1, out_dir)))
         print()
     print(f"wrote {out_dir / 'bench.json'} in {perf() - started:.0f} s")
     return 0
