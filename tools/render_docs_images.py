@@ -15,6 +15,9 @@ Besides one picture per preset (``preset_<id>.png``):
 * ``wind_strip.png``: one tree at four moments of its wind loop, side by side, seen from the
   side (the camera looks along X, across the default +Y wind), with a faint line at each
   frame's rest-pose trunk top so the sway reads against it;
+* ``grow_strip.png``: the Grow clip at five moments, one camera framing the grown tree;
+* ``calm_storm.png``: the Calm clip (top row) against the Storm clip (bottom row) at the
+  same four phases of a sway, framed and lined as the wind strip;
 * ``rig.png``: the armature over the mesh. Render engines do not draw bones, so each bone is
   built as a small octahedron (Blender's own bone shape) in an emissive colour, rendered in a
   second pass and laid over the mesh pass as Blender's "In Front" display does.
@@ -43,7 +46,8 @@ from mathutils import Vector  # noqa: E402
 
 import treegen_addon  # noqa: E402
 from treegen_addon.formats import presets  # noqa: E402
-from treegen_addon.blender import build, preview, render_settings  # noqa: E402
+from treegen_addon.blender import build, clip_tracks, preview, render_settings  # noqa: E402
+from treegen_addon.core.wind import sway_of  # noqa: E402
 from tools.manual import gallery  # noqa: E402
 
 BACKGROUND = (0.42, 0.42, 0.42)     # linear grey of the world (lights the tree too)
@@ -53,6 +57,7 @@ RIG_SIZE = (420, 560)
 WIND_TREE = "broadleaf"
 RIG_TREE = "lab_tree"
 WIND_PHASES = (0.0, 0.25, 0.5, 0.75)
+GROW_PHASES = (0.2, 0.4, 0.6, 0.8, 1.0)         # of the Grow clip (0: a 1 mm seedling)
 LENS_MM = 50.0
 SENSOR_MM = 24.0                    # sensor height (sensor_fit VERTICAL)
 # Degrees the cameras look down: more than half the vertical field of view (13.5 degrees at
@@ -273,6 +278,72 @@ def render_wind_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str
     return f"{target.name}: frames {frames} of a {loop:.0f}-frame loop ({period:g} s at {fps:g} fps)"
 
 
+def grow_clip_tree(preset_id: str, clips: str):
+    """The preset as Add Tree makes it, with the animation clips ``clips``."""
+    params = presets.load_preset(preset_id).replace(animation_clips=clips)
+    arm_ob, model = build.create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))
+    render_settings.raise_transparent_bounces(
+        bpy.context.scene, render_settings.transparent_bounces_needed(model))
+    return arm_ob, model
+
+
+def render_grow_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
+    """``grow_strip.png``: the Grow clip at GROW_PHASES of its length, one camera framing
+    the grown tree, so the tiles show the tree's size growing."""
+    scene = fresh_scene(samples)
+    arm_ob, model = grow_clip_tree(preset_id, "grow")
+    first, last = (int(round(f)) for f in arm_ob.animation_data.action.frame_range)
+    frames = [first + round(ph * (last - first)) for ph in GROW_PHASES]
+    scene.frame_set(last)
+    place_camera(scene, mesh_points(arm_ob), STRIP_FRAME_SIZE, azimuth_deg=-30.0,
+                 elevation_deg=ELEVATION)
+    tiles = []
+    for i, frame in enumerate(frames):
+        scene.frame_set(frame)
+        tiles.append(render_to_array(scene, tmp / f"grow_{i}.png")[..., :3])
+    target = out / "grow_strip.png"
+    write_png(target, joined(tiles, axis=1))
+    return f"{target.name}: frames {frames} of the {last - first}-frame Grow clip"
+
+
+def render_calm_storm(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
+    """``calm_storm.png``: Calm (top row) and Storm (bottom row) at the same four phases
+    of one sway - Storm's middle sway, its gust's peak - from the side across the wind, one
+    camera for both rows, with the plumb line of the wind strip."""
+    scene = fresh_scene(samples)
+    arm_ob, model = grow_clip_tree(preset_id, "calm,storm")
+    fps = scene.render.fps / scene.render.fps_base
+    rows = {}
+    for clip in model.clips:
+        clip_tracks.set_active_clip(arm_ob, clip.name)
+        sways = round(clip.period / sway_of(model.params, clip.name).period)
+        middle = (sways - 1) // 2
+        rows[clip.name] = [scene.frame_start + round((middle + ph) / sways * clip.period * fps)
+                           for ph in WIND_PHASES]
+    clouds = []
+    for name, frames in rows.items():
+        clip_tracks.set_active_clip(arm_ob, name)
+        for frame in frames:
+            scene.frame_set(frame)
+            clouds.append(mesh_points(arm_ob))
+    cam = place_camera(scene, np.concatenate(clouds), STRIP_FRAME_SIZE, azimuth_deg=-90.0,
+                       elevation_deg=ELEVATION)
+    top = float(np.concatenate(clouds)[:, 2].max())
+    strips = []
+    for name, frames in rows.items():
+        clip_tracks.set_active_clip(arm_ob, name)
+        tiles = []
+        for i, frame in enumerate(frames):
+            scene.frame_set(frame)
+            tile = render_to_array(scene, tmp / f"{name}_{i}.png")[..., :3]
+            draw_plumb_line(scene, cam, tile, top)
+            tiles.append(tile)
+        strips.append(joined(tiles, axis=1))
+    target = out / "calm_storm.png"
+    write_png(target, joined(strips, axis=0))
+    return f"{target.name}: Calm frames {rows['calm']}, Storm frames {rows['storm']}"
+
+
 def draw_plumb_line(scene, cam, tile: np.ndarray, top: float):
     """A dashed vertical line through the trunk's base (the tree's origin), in place, so
     the crown's lean reads against it."""
@@ -397,7 +468,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(ROOT / "docs" / "images"))
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--only", default="",
-                        help="comma list of pictures: preset_<id>, species, wind_strip, rig")
+                        help="comma list of pictures: preset_<id>, species, wind_strip, rig, "
+                        "grow_strip, calm_storm")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -408,7 +480,8 @@ def main(argv=None) -> int:
             for info in presets.list_presets(user_dir=tempfile.gettempdir() + "/treegen-none")
             if info.builtin]
     jobs += [("species", render_species_sheet, None), ("wind_strip", render_wind_strip, WIND_TREE),
-             ("rig", render_rig, RIG_TREE)]
+             ("rig", render_rig, RIG_TREE), ("grow_strip", render_grow_strip, WIND_TREE),
+             ("calm_storm", render_calm_storm, WIND_TREE)]
     started = time.perf_counter()
     try:
         with tempfile.TemporaryDirectory(prefix="treegen-docs-") as tmp:

@@ -207,3 +207,15 @@ def test_fbx_has_a_take_per_clip_each_looping(scene, tmp_path):
         assert np.abs(pose_matrices(imported) - start).max() > 1e-3, name   # it sways
         set_frame(last)
         np.testing.assert_allclose(pose_matrices(imported), start, atol=1e-4, err_msg=name)
+
+
+def test_the_command_lines_scene_plays_the_first_clip_to_its_end(clean_scene):
+    """A wind loop wraps one frame before its closing key; Grow plays to its last key."""
+    from treegen_addon.blender.export import scene as export_scene
+    for clips, cyclic in (("storm,grow", True), ("grow,storm", False)):
+        arm_ob, _ = export_scene.build(TreeGrowthProperties(**dict(PARAMS, animation_clips=clips)))
+        action = arm_ob.animation_data.action
+        last = int(round(action.frame_range[1]))
+        assert action.use_cyclic == cyclic
+        assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == (
+            0, last - 1 if cyclic else last)

@@ -11,7 +11,7 @@ import pytest
 from tests.helpers import trees as tg
 from treegen_addon.core import TreeGrowthProperties, build_tree
 from treegen_addon.core.clip_list import export_names, parse_clip_list
-from treegen_addon.core.grow_clip import EPSILON
+from treegen_addon.core.grow_clip import EPSILON, FRONT_SHARE
 from treegen_addon.core.model import GrowKeys, WindKeys
 from treegen_addon.core.params import ParameterError
 from treegen_addon.core.wind import GUST_SWAYS, gust_envelope
@@ -151,8 +151,9 @@ def test_grow_keys_world_targets_and_inherited_scale(every_clip):
     # a bone waits at EPSILON of its parent until the growth front reaches the iteration
     # it was born at
     last = m.nodes.iteration.max()
-    front = np.arange(p.grow_keys) / (p.grow_keys - 1) * last
-    waiting = front[None, :] <= bones.iteration[:, None]
+    reached = np.minimum(np.arange(p.grow_keys) / (p.grow_keys - 1) / FRONT_SHARE, 1) * last
+    waiting = reached[None, :] <= bones.iteration[:, None]
+    assert waiting[:, 0].all() and not waiting[:, -1].any()
     np.testing.assert_allclose(grow.scales[waiting], EPSILON, rtol=1e-12)
     assert np.all(grow.scales[~waiting] > EPSILON * (1 + 1e-9))
 

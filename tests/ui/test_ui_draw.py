@@ -3,6 +3,8 @@
 Headless Blender has no UI to draw into, so the draw functions get a recording layout that
 checks every property and operator they name exists."""
 
+import types
+
 import bpy
 
 from treegen_addon.core.params import SECTIONS, field_infos
@@ -33,6 +35,10 @@ class RecordingLayout:
         module, name = idname.split(".")
         assert hasattr(getattr(bpy.ops, module), name), idname
         self.log.append(("operator", idname))
+        # The operator's properties, as the button will call it (recorded as they are set).
+        button = types.SimpleNamespace(**kw)
+        self.log.append(("button", button))
+        return button
 
     def operator_menu_enum(self, idname, prop, **kw):
         self.operator(idname)
@@ -124,3 +130,26 @@ def test_n_panel_shows_auto_regenerate_and_a_pending_rebuild(scene, monkeypatch)
         assert not any(text.startswith("Rebuild pending") for text in labels())
     finally:
         live.cancel_all()
+
+
+def test_n_panel_switches_between_a_trees_clips(scene):
+    assert bpy.ops.object.treegen_add(seed=2, animation_clips="calm,storm,grow") == {'FINISHED'}
+    log = []
+    cls = panels.VIEW3D_PT_treegen
+    cls.draw(Holder(cls, RecordingLayout(log)), bpy.context)
+    buttons = [b for kind, b in log if kind == "button" and hasattr(b, "clip")]
+    assert [(b.text, b.clip, b.depress) for b in buttons] == [
+        ("Calm", "calm", True), ("Storm", "storm", False), ("Grow", "grow", False)]
+    assert bpy.ops.object.treegen_set_clip(clip=buttons[1].clip) == {'FINISHED'}
+    log.clear()
+    cls.draw(Holder(cls, RecordingLayout(log)), bpy.context)
+    assert [b.depress for kind, b in log if kind == "button" and hasattr(b, "clip")] == [
+        False, True, False]
+
+
+def test_n_panel_draws_no_clip_switch_for_one_clip(scene):
+    assert bpy.ops.object.treegen_add(seed=2) == {'FINISHED'}
+    log = []
+    cls = panels.VIEW3D_PT_treegen
+    cls.draw(Holder(cls, RecordingLayout(log)), bpy.context)
+    assert not [b for kind, b in log if kind == "button" and hasattr(b, "clip")]

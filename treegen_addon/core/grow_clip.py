@@ -1,8 +1,9 @@
 """The Grow clip: the tree grows from a seedling at its root to its full form, by bone scale.
 
-The growth front reaches iteration i at i / last of the clip (last: the deepest node's
-iteration). A bone starts growing when the front reaches its node - the iteration it was
-born at - and reaches its full size with everything else at the clip's end, each bone on
+The growth front reaches iteration i at FRONT_SHARE i / last of the clip (last: the
+deepest node's iteration). A bone starts growing when the front reaches its node - the
+iteration it was born at - and reaches its full size with everything else at the clip's
+end, each bone on
 one world-space curve, ``world = ease(u)``, u its share of its own growing time (above
 a floor, below). Scale is uniform, so a bone lengthens and thickens together, and its
 leaves (skinned to it) scale in with it.
@@ -31,6 +32,12 @@ import numpy as np
 from .model import GrowKeys, Nodes, Skeleton
 
 EPSILON = 1e-4
+# The growth front reaches the deepest iteration at this share of the clip; every bone then
+# goes on growing to the end. With the front taking the whole clip (1.0) each bone would
+# start so late that the young tree is a squat cone (uniform scale thickens a bone as it
+# lengthens, and the trunk's base would be near full girth under a short top); sharing the
+# last 40% among all bones keeps a young tree closer to the grown one's proportions.
+FRONT_SHARE = 0.6
 
 
 def ease(u: np.ndarray) -> np.ndarray:
@@ -39,18 +46,19 @@ def ease(u: np.ndarray) -> np.ndarray:
 
 
 def world_scales(birth: np.ndarray, parent: np.ndarray, last: float,
-                 fronts: np.ndarray) -> np.ndarray:
+                 t: np.ndarray) -> np.ndarray:
     """(B, K) world scale of each bone, born at iteration ``birth`` (B,), under ``parent``
-    (B,) (-1 for a root; parents precede their children), when the growth front is at
-    ``fronts`` (K,) (0 .. ``last``)."""
-    span = np.maximum(last - birth, 1e-9)[:, None]
-    u = np.clip((fronts[None, :] - birth[:, None]) / span, 0.0, 1.0)
+    (B,) (-1 for a root; parents precede their children), at clip fractions ``t`` (K,):
+    from the moment the front reaches its birth to the clip's end."""
+    start = np.minimum(birth / last, 1.0) * FRONT_SHARE          # clip fraction
+    span = np.maximum(1.0 - start, 1e-9)[:, None]
+    u = np.clip((t[None, :] - start[:, None]) / span, 0.0, 1.0)
     curve = ease(u)
     world = np.empty_like(curve)
     for b in range(len(birth)):
         floor = EPSILON if parent[b] < 0 else EPSILON * world[parent[b]]
         world[b] = np.maximum(curve[b], floor)
-    world[:, fronts >= last] = 1.0     # the rest pose exactly
+    world[:, t >= 1.0] = 1.0     # the rest pose exactly
     return world
 
 
@@ -58,8 +66,8 @@ def build_grow(bones: Skeleton, nodes: Nodes, duration: float, keys: int) -> Gro
     """The Grow clip's keys: ``keys`` evenly over ``duration`` seconds."""
     last = float(max(int(nodes.iteration.max()), 1))
     birth = bones.iteration.astype(np.float64)
-    fronts = np.arange(keys) / (keys - 1) * last
-    world = world_scales(birth, bones.parent, last, fronts)
+    t = np.arange(keys) / (keys - 1)
+    world = world_scales(birth, bones.parent, last, t)
     parent_world = np.where(bones.parent[:, None] >= 0, world[bones.parent], 1.0)
     scales = world / parent_world
     times = np.arange(keys) / (keys - 1) * duration

@@ -49,14 +49,15 @@ def build(params: TreeGrowthProperties):
 
 def _play_one_loop(arm_ob) -> None:
     """Scene range = one wind loop, so the saved .blend plays it seamlessly (the closing
-    key equals the first, so playback wraps one frame before it)."""
+    key equals the first, so playback wraps one frame before it); a clip that plays once
+    (Grow, when it is the first clip) to its last key."""
     action = wind_action(arm_ob)
     if action is None or not action.use_frame_range:
         return
     scene = bpy.context.scene
     first, last = int(round(action.frame_start)), int(round(action.frame_end))
     if last - 1 > first:
-        scene.frame_start, scene.frame_end = first, last - 1
+        scene.frame_start, scene.frame_end = first, last - 1 if action.use_cyclic else last
         scene.frame_set(first)
 
 
