@@ -56,6 +56,7 @@ def test_the_page_lists_every_clip_of_the_file_and_each_plays(viewed):
     assert clips["Grow"]["max_scale_change"] > 0.5, clips["Grow"]  # bones grow
     assert clips["Storm"]["max_angle"] > 2 * clips["Calm"]["max_angle"]
     assert clips["Grow"]["duration"] == pytest.approx(3.0, abs=1e-4)
+    assert "treegen view: clips Calm, Breeze, Storm, Grow" in viewed["stdout"]
 
 
 def test_a_cross_fade_from_calm_to_storm_moves_the_crown_continuously(viewed):

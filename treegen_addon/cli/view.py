@@ -35,6 +35,7 @@ import urllib.parse
 import webbrowser
 from pathlib import Path
 
+from ..formats import gltf_json
 from .common import PROG, UsageError
 
 PAGE_DIR = Path(__file__).resolve().parents[1] / "viewer"
@@ -191,6 +192,17 @@ class _Handler(http.server.BaseHTTPRequestHandler):
         srv.reported.set()
 
 
+def clip_names(model: Path) -> list[str]:
+    """The names of a glTF file's animations, in order ([] when it has none, or when it
+    cannot be read: the page then says why it cannot load it)."""
+    try:
+        doc, _ = gltf_json.read(model, "glb" if model.suffix.lower() == ".glb" else "gltf")
+    except (OSError, ValueError, KeyError, UnicodeDecodeError):
+        return []
+    return [str(a.get("name") or f"animation {i}")
+            for i, a in enumerate(doc.get("animations") or [])]
+
+
 def cmd_view(args) -> int:
     model = Path(args.file).expanduser()
     problems = []
@@ -212,6 +224,9 @@ def cmd_view(args) -> int:
         raise UsageError(f"cannot listen on 127.0.0.1:{args.port}: {err.strerror or err}")
     url = f"http://127.0.0.1:{server.server_address[1]}/"
     print(f"{PROG} view: {model} at {url} (Ctrl-C stops)", flush=True)
+    clips = clip_names(model)
+    print(f"{PROG} view: clips {', '.join(clips)}" if clips else f"{PROG} view: no clips",
+          flush=True)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     if not args.no_browser:
