@@ -11,7 +11,7 @@ import pytest
 from tests.helpers.blender import (Y_UP, data_counts, evaluated_positions, joint_globals,
                                    largest_pose_difference, rotation_tracks, set_frame)
 from tests.helpers.gltf import validate_one
-from treegen_addon.blender import build, clip_tracks, export
+from treegen_addon.blender import animation, build, clip_tracks, export
 from treegen_addon.core.params import TreeGrowthProperties
 from treegen_addon.formats import gltf_json
 
@@ -103,6 +103,29 @@ def test_a_bad_clip_list_leaves_the_scene_as_it_was(scene):
     with pytest.raises(Exception, match="animation_clips"):
         make_tree(scene, "breeze,gale")
     assert data_counts() == before
+
+
+def test_switching_keeps_a_users_own_active_action(scene):
+    arm_ob = make_tree(scene, "calm,storm")
+    own = bpy.data.actions.new("MyAction")
+    arm_ob.animation_data.action = own
+    with pytest.raises(ValueError, match="'MyAction' is not one of TreeGen's clips"):
+        clip_tracks.set_active_clip(arm_ob, "storm")
+    assert arm_ob.animation_data.action == own
+    assert tracks_of(arm_ob) == [("Storm", True, "Tree_Storm")]
+
+
+@pytest.mark.parametrize("bad", [np.nan, 0.0, -1.0])
+def test_scale_keys_that_are_not_positive_numbers_are_refused(scene, bad):
+    arm_ob = make_tree(scene, "breeze")
+    names = [b.name for b in arm_ob.pose.bones]
+    scales = np.ones((len(names), 3))
+    scales[1, 1] = bad
+    before = data_counts()
+    with pytest.raises(ValueError, match="scales must be finite and positive"):
+        animation.write_scale_action(arm_ob, names, [0.0, 1.0, 2.0], scales, fps=24.0)
+    assert data_counts() == before
+    assert arm_ob.animation_data.action.name == "Tree_Wind"
 
 
 def test_wind_and_grow_play_together_from_the_nla(scene):

@@ -118,7 +118,9 @@ def write_clips(context, arm_ob, model, ledger, group_curves: bool) -> None:
 
 def set_active_clip(arm_ob, name: str) -> None:
     """Make clip ``name`` the active action; the one active before goes to a muted track
-    of its own. Raises KeyError for a clip the tree does not have."""
+    of its own. Raises KeyError for a clip the tree does not have, and ValueError (nothing
+    changed) when the active action is the user's own: switching would leave it without a
+    user, to be lost when the file is saved."""
     found = clip_actions(arm_ob)
     if name not in found:
         raise KeyError(f"{arm_ob.name!r} has no clip {name!r}; it has "
@@ -127,6 +129,9 @@ def set_active_clip(arm_ob, name: str) -> None:
     target, current = found[name], adt.action
     if target == current:
         return
+    if current is not None and clip_of(current) is None:
+        raise ValueError(f"the active action {current.name!r} is not one of TreeGen's clips; "
+                         "push it down into the NLA first")
     for track in our_tracks(arm_ob):
         if track.strips[0].action == target:
             adt.nla_tracks.remove(track)

@@ -195,7 +195,7 @@ class OBJECT_OT_treegen_set_clip(_ActiveTreeOperator, bpy.types.Operator):
         arm_ob = context.active_object
         try:
             clip_tracks.set_active_clip(arm_ob, self.clip)
-        except KeyError as err:
+        except (KeyError, ValueError) as err:
             self.report({'ERROR'}, str(err.args[0]))
             return {'CANCELLED'}
         action = arm_ob.animation_data.action
