@@ -95,8 +95,10 @@ PARALLEL_SHARD = "--shard {}/8"
 MERGE = "treegen manifest merge forest/manifest.json forest/manifests/shard-*.json"
 ONLY_MISSING = "--only-missing /shared/forest/manifest.json"
 LOCAL_CLUSTER = "--cluster local:4"
+WEATHER_CLIPS = "--set animation_clips=calm,breeze,storm,grow"
 RUN = (FORMS_BROADLEAF, FORMS_BROADLEAF_DEFAULT_FORMAT, FORMS_SEED_7, VIEW, GAME_BATCH,
-       USER_PRESET, PARAMS_FILE, SCRIPT, PARALLEL_SHARD, MERGE, ONLY_MISSING, LOCAL_CLUSTER)
+       USER_PRESET, PARAMS_FILE, SCRIPT, PARALLEL_SHARD, MERGE, ONLY_MISSING, LOCAL_CLUSTER,
+       WEATHER_CLIPS)
 SYNOPSIS_HEADING = "Commands"           # docs/cli.md's list of commands: checked with --help
 
 
@@ -447,6 +449,18 @@ def test_example_game_batch(folders):
         counts = tree["counts"]
         assert counts["bones"] == counts["armature_bones"] == 64
         assert [lod["object"] for lod in counts["lods"]] == ["Tree_LOD0", "Tree_LOD1", "Tree_LOD2"]
+
+
+def test_example_weather_clips(folders):
+    """Trees with every animation clip: each its own glTF animation, in the order asked."""
+    cwd, home = folders
+    (example,) = the(WEATHER_CLIPS)
+    args, _ = run_example(example.text, cwd, home)
+    assert files_in(cwd) == files_of_run(args, cwd) == {"weather/lab_tree_1.glb",
+                                                        "weather/lab_tree_2.glb"}
+    for name in files_in(cwd):
+        animations = [a["name"] for a in glb_json(cwd / name)["animations"]]
+        assert animations == ["Calm", "Breeze", "Storm", "Grow"], name
 
 
 def test_example_user_preset_file(folders):
