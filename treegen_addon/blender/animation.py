@@ -1,4 +1,5 @@
-"""Wind keys -> a looping action on the armature, in bulk.
+"""Wind keys -> a looping action on the armature, in bulk (and the Grow clip's scale keys,
+``write_scale_action``, at the end; ``blender/clip_tracks.py`` puts a tree's clips together).
 
 The sway turns each bone about one fixed axis (up x wind, in the bone's rest space), so one
 animated channel per bone carries it. Two layouts (``rotation=``):
