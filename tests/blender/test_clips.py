@@ -242,3 +242,18 @@ def test_the_command_lines_scene_plays_the_first_clip_to_its_end(clean_scene):
         assert action.use_cyclic == cyclic
         assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == (
             0, last - 1 if cyclic else last)
+
+
+def test_a_tree_with_only_grow_exports_one_grow_animation(scene, tmp_path):
+    arm_ob = make_tree(scene, "grow")
+    path = tmp_path / "grow.glb"
+    with export.captured_output():
+        export.write_gltf(path, "glb", arm_ob)
+    doc, binary = gltf_json.read(path, "glb", binary=True)
+    assert [a["name"] for a in doc["animations"]] == ["Grow"]
+    scales = rotation_tracks(doc, binary, 0, path="scale")
+    assert len(scales) == len(arm_ob.pose.bones)
+    for times, out, kind in scales.values():
+        assert kind == "LINEAR" and times[-1] == pytest.approx(2.0, rel=1e-6)
+        assert np.all(out[-1] == 1.0) and np.all(out[0] <= 1e-4 * (1 + 1e-6))
+    assert validate_one(path)["errors"] == 0
