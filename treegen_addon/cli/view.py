@@ -13,8 +13,10 @@ from the network: the server listens on 127.0.0.1 only and serves
 * ``/model/NAME``: the file (and its folder's other files, for a .gltf with a .bin);
 * ``/config.json``: the file's name and whether the page runs its checks.
 
-With ``--check DIR`` the page runs its self-checks (the clip, the skin, the shader wind,
-the levels of detail, the console) and posts them to ``/report``; the server writes
+The page lists the file's animation clips and cross-fades to the one chosen.
+
+With ``--check DIR`` the page runs its self-checks (the clip, every clip and a Calm to
+Storm cross-fade, the skin, the shader wind, the levels of detail, the console) and posts them to ``/report``; the server writes
 ``DIR/report.json`` and one PNG per case, prints where and exits - the route by which the
 test suite drives a real browser (tests/cli/test_viewer.py). No bpy here.
 """
@@ -33,6 +35,7 @@ import urllib.parse
 import webbrowser
 from pathlib import Path
 
+from ..formats import gltf_json
 from .common import PROG, UsageError
 
 PAGE_DIR = Path(__file__).resolve().parents[1] / "viewer"
@@ -189,6 +192,17 @@ class _Handler(http.server.BaseHTTPRequestHandler):
         srv.reported.set()
 
 
+def clip_names(model: Path) -> list[str]:
+    """The names of a glTF file's animations, in order ([] when it has none, or when it
+    cannot be read: the page then says why it cannot load it)."""
+    try:
+        doc, _ = gltf_json.read(model, "glb" if model.suffix.lower() == ".glb" else "gltf")
+    except (OSError, ValueError, KeyError, UnicodeDecodeError):
+        return []
+    return [str(a.get("name") or f"animation {i}")
+            for i, a in enumerate(doc.get("animations") or [])]
+
+
 def cmd_view(args) -> int:
     model = Path(args.file).expanduser()
     problems = []
@@ -210,6 +224,9 @@ def cmd_view(args) -> int:
         raise UsageError(f"cannot listen on 127.0.0.1:{args.port}: {err.strerror or err}")
     url = f"http://127.0.0.1:{server.server_address[1]}/"
     print(f"{PROG} view: {model} at {url} (Ctrl-C stops)", flush=True)
+    clips = clip_names(model)
+    print(f"{PROG} view: clips {', '.join(clips)}" if clips else f"{PROG} view: no clips",
+          flush=True)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     if not args.no_browser:
