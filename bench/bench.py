@@ -3,7 +3,7 @@ Blender's own floor for data of the same size, measured in the same run.
 
 Run with a bpy venv's python from the repository root (``make bench``, ``make bench-huge``)::
 
-    python bench/bench.py                  # W-default (seeds 1-20), W-large and W-shape (1-5)
+    python bench/bench.py                  # W-default (seeds 1-20), W-large, W-shape, W-twigs (1-5)
     python bench/bench.py --huge           # W-huge only (seed 1); merges into out/bench.json
     python bench/bench.py --quick          # W-default, 2 seeds (the smoke test)
     python bench/bench.py --profile W-large  # cProfile of one operator call and its glb export
@@ -113,6 +113,8 @@ SHAPE = dict(LARGE, gravity=15.0, length_ratio_1=0.6, length_ratio_2=0.7,
              split_chance_by_order=0.8, crown_shape="conical", branch_placement="whorl",
              whorl_branches=3, dominant_trunk=True, base_flare=0.5, leaf_cards=2,
              leaf_orientation="upward", two_split_chance=45.0)
+# W-shape with each of its leaf cards a twig of six small cards (core/twigs.py).
+TWIGS = dict(SHAPE, twig_leaves=6)
 WORKLOADS = {
     "W-default": dict(params={}, seeds=list(range(1, 21)), warm=True),
     # The glTF export of a W-large tree takes seconds, so it is timed on one tree: the seed
@@ -120,6 +122,7 @@ WORKLOADS = {
     "W-large": dict(params=LARGE, seeds=list(range(1, 6)), warm=False, export="median"),
     "W-huge": dict(params=HUGE, seeds=[1], warm=False, export="median"),
     "W-shape": dict(params=SHAPE, seeds=list(range(1, 6)), warm=False),
+    "W-twigs": dict(params=TWIGS, seeds=list(range(1, 6)), warm=False),
 }
 SHAPE_PER_NODE_LIMIT = 1.5   # W-shape's core cost per node over W-large's
 COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
@@ -832,7 +835,7 @@ def main(argv=None) -> int:
     elif args.quick:
         names = ["W-default"]
     else:
-        names = ["W-default", "W-large", "W-shape"]
+        names = ["W-default", "W-large", "W-shape", "W-twigs"]
     limit = 2 if args.quick and not args.seeds else args.seeds
 
     def log(msg):
