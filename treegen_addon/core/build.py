@@ -12,12 +12,14 @@ from .model import FROND, TreeModel
 from .params import TreeGrowthProperties
 from .skeleton import build_skeleton
 from .skin import with_smooth_joints
+from .surroundings import Placed, affects, settle
 from .vertex_wind import with_vertex_wind
 from .wind import build_wind
 
 
-def build_tree(params: TreeGrowthProperties) -> TreeModel:
+def build_tree(params: TreeGrowthProperties, obstacles=None) -> TreeModel:
     """Validate, then grow and build. Raises ParameterError or TreeTooLargeError.
+    ``obstacles``: triangles (T, 3, 3) in tree space the tree grows around, or None.
 
     A seed of 0 is resolved from the clock; ``model.params.seed`` and ``stats['seed']`` hold
     the seed actually used, so the same tree can be grown again."""
@@ -26,6 +28,17 @@ def build_tree(params: TreeGrowthProperties) -> TreeModel:
     seed = params.resolved_seed()
     used = dataclasses.replace(params.single_precision(), seed=seed)
     nodes, branches = grow(used, seed)
+    extra = {}
+    if affects(used, obstacles):
+        grown, extra = settle([Placed(used, nodes)], obstacles)
+        nodes, branches = grown[0]
+    return finish_tree(used, nodes, branches, started, extra)
+
+
+def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
+                extra: dict | None = None) -> TreeModel:
+    """Skeleton, mesh, levels of detail and wind of grown nodes."""
+    seed = used.seed
     bones, governing = build_skeleton(nodes, used.bone_resolution, used.max_bones)
     mesh = build_mesh(nodes, governing, used, len(branches.begin))
     lods = build_lods(nodes, governing, used, len(branches.begin), mesh) if used.lod else []
@@ -43,6 +56,7 @@ def build_tree(params: TreeGrowthProperties) -> TreeModel:
         "triangles": mesh.triangle_count,
         "triangles_per_lod": [mesh.triangle_count] + [m.triangle_count for m in lods],
         "seed": seed,
+        **(extra or {}),
         "core_seconds": time.perf_counter() - started,
     }
     return TreeModel(params=used, nodes=nodes, branches=branches, bones=bones, mesh=mesh,

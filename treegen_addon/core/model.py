@@ -46,6 +46,8 @@ class Nodes:
     children: list              # children[i]: child UIDs in the seed's child-list order
     order: np.ndarray           # (N,) int32: branch order, 0 on a trunk, parent's + 1 on a
                                 #   branch (a frond: its node's); beyond the chapter
+    uid: np.ndarray | None = None   # (N,) int64: each node's UID in the full grown tree
+                                #   where surroundings removed nodes (None: the index)
 
     def __len__(self) -> int:
         return len(self.type)

@@ -231,6 +231,49 @@ def _relation_problems(p) -> list[str]:
         elif math.hypot(w[0], w[1]) / wl < 1e-6:
             problems.append(f"wind_direction {t(w)}: must not be vertical (parallel to up, "
                             "the sway axis up x wind would be undefined)")
+        problems += _surroundings_problems(p)
     except (TypeError, IndexError):
         pass  # a type or length problem is already reported by _range_problems
     return problems
+
+
+def _surroundings_problems(p) -> list[str]:
+    problems = []
+    if p.light and p.light_sky_weight > 0 and _length(p.light_sky_direction) < 1e-9:
+        problems.append("light_sky_direction: must not be the zero vector while "
+                        "light_sky_weight is above 0")
+    if p.grove_positions.strip():
+        try:
+            _grove_places(p.grove_positions)
+        except ValueError as err:
+            problems.append(str(err))
+    if p.grove_columns * p.grove_rows > 256:
+        problems.append(f"grove_columns x grove_rows ({p.grove_columns * p.grove_rows}) must "
+                        "not exceed 256 trees")
+    for word in p.pruned_branches.replace(",", " ").split():
+        if not word.isdigit():
+            problems.append(f"pruned_branches: {word!r} is not a node number (expected "
+                            "whole numbers >= 0 separated by commas)")
+            break
+    return problems
+
+
+def _grove_places(text: str) -> list[tuple[float, float]]:
+    """The x,y pairs of a grove_positions value ("0,0; 3,0.5"); ValueError names the field."""
+    places = []
+    for item in text.split(";"):
+        if not item.strip():
+            continue
+        parts = item.split(",")
+        try:
+            x, y = (float(v) for v in parts)
+        except ValueError:
+            raise ValueError(f"grove_positions: {item.strip()!r} is not an x,y pair of "
+                             "numbers (pairs are separated by ';')") from None
+        if not (math.isfinite(x) and math.isfinite(y)) or max(abs(x), abs(y)) > 1e5:
+            raise ValueError(f"grove_positions: {item.strip()!r} must be finite and within "
+                             "100 km of the origin")
+        places.append((x, y))
+    if len(places) > 256:
+        raise ValueError(f"grove_positions: {len(places)} places; a grove has at most 256 trees")
+    return places

@@ -23,7 +23,8 @@ from .param_values import ParameterError, coerce, field_kind, range_text  # noqa
 
 # UI sections, in drawing order (the redo panel and the N-panel draw one sub-panel each).
 SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Wind",
-            "Materials", "Limits")
+            "Materials", "Surroundings", "Limits")
+OBSTACLE_RESPONSES = ("deflect", "stop")
 
 # The Weber-Penn crown envelopes (Creating and Rendering Realistic Trees, 1995), plus "none"
 # for the chapter's tree; core/shape.py holds their formulas.
@@ -314,6 +315,69 @@ class TreeGrowthProperties:
     leaf_image: str = _p(
         "", "RGBA image file for the leaves (empty: a generated leaf cluster)",
         section="Materials", seed_name="SetFrondMaterial")
+
+    # --- Surroundings (beyond the chapter: core/surroundings.py, core/light.py) ------------
+    light: bool = _p(
+        False, "Grow in light and shade: the tree's (and its neighbours') nodes shade a voxel "
+        "grid (Palubicki et al. 2009), shaded nodes stop, shaded branches are shed, growth "
+        "bends toward the light", section="Surroundings")
+    light_cell_size: float = _p(
+        0.5, "Edge of a shade grid cell (coarsened when the grid would exceed its bound of "
+        "4 million cells)", section="Surroundings", unit="m", lo=0.01, hi=10.0)
+    light_shadow_depth: int = _p(
+        8, "Cells below a node its shadow pyramid reaches (q_max)", section="Surroundings",
+        lo=0, hi=32)
+    light_shadow_strength: float = _p(
+        0.01, "Shadow a node that hides a whole cell face adds to its own cell (a; a node "
+        "hiding less adds that share); full light is 1",
+        section="Surroundings", lo=0.0, hi=10.0)
+    light_shadow_falloff: float = _p(
+        1.4, "Each cell deeper the shadow is this many times weaker (b)",
+        section="Surroundings", lo=1.0, hi=10.0)
+    light_stop_exposure: float = _p(
+        0.2, "A node with less light than this (0-1) stops growing", section="Surroundings",
+        lo=0.0, hi=1.0)
+    light_shed_exposure: float = _p(
+        0.3, "A branch whose nodes get less light than this on average is shed",
+        section="Surroundings", lo=0.0, hi=1.0)
+    light_phototropism: float = _p(
+        0.6, "Pull of each node toward the least shaded cell it perceives (xi)",
+        section="Surroundings", lo=0.0, hi=10.0)
+    light_perception_angle: float = _p(
+        90.0, "Width of the cone in which a node looks for light", section="Surroundings",
+        unit="deg", lo=1.0, hi=360.0)
+    light_perception_distance: float = _p(
+        1.0, "How far a node looks for light", section="Surroundings", unit="m", lo=0.0,
+        hi=50.0)
+    light_sky_direction: tuple = _p(
+        (0.0, 0.0, 1.0), "Where the open sky is (a tree at a forest edge: tilted to the open "
+        "side)", section="Surroundings", lo=-1e6, hi=1e6)
+    light_sky_weight: float = _p(
+        0.0, "Pull of each node toward the sky direction (eta)", section="Surroundings",
+        lo=0.0, hi=10.0)
+    obstacle_response: str = _p(
+        "deflect", "A branch growing into an obstacle turns aside (deflect) or stops there",
+        section="Surroundings", choices=OBSTACLE_RESPONSES)
+    grove_columns: int = _p(
+        1, "Trees grown together in one light grid: columns of the grove (its X)",
+        section="Surroundings", lo=1, hi=32)
+    grove_rows: int = _p(
+        1, "Rows of the grove (its Y)", section="Surroundings", lo=1, hi=32)
+    grove_spacing: float = _p(
+        3.0, "Distance between neighbouring trees of the grove", section="Surroundings",
+        unit="m", lo=0.0, hi=1000.0)
+    grove_jitter: float = _p(
+        0.0, "Each grove tree moves up to this far from its grid place (drawn from the seed)",
+        section="Surroundings", unit="m", lo=0.0, hi=1000.0)
+    grove_positions: str = _p(
+        "", "Grove tree places instead of the grid: x,y pairs in metres separated by ';' "
+        "(\"0,0; 3,0\")", section="Surroundings")
+    grove_files: str = _p(
+        "one", "Export a grove as one file, or one file per tree (<name>_<i>)",
+        section="Surroundings", choices=("one", "per_tree"))
+    pruned_branches: str = _p(
+        "", "Nodes cut off with what grows from them: the <uid>s of Branch_<uid> bones, "
+        "separated by commas (Pose Mode's Prune fills this in)", section="Surroundings")
 
     # --- Limits ------------------------------------------------------------------------
     max_nodes: int = _p(

@@ -77,7 +77,7 @@ def build_skeleton(nodes: Nodes, bone_resolution: int,
     connected[connected] = np.all(tail[parent[connected]] == head[connected], axis=1)
 
     skeleton = Skeleton(
-        names=[f"Branch_{u}" for u in bone_uid.tolist()],
+        names=[f"Branch_{u}" for u in _uids(nodes, bone_uid).tolist()],
         node=bone_uid,
         branch=nodes.branch[bone_uid],
         parent=parent,
@@ -88,6 +88,12 @@ def build_skeleton(nodes: Nodes, bone_resolution: int,
         iteration=nodes.iteration[bone_uid],
     )
     return skeleton, governing
+
+
+def _uids(nodes: Nodes, rows: np.ndarray) -> np.ndarray:
+    """The UIDs of node rows: the rows themselves, or the full tree's UIDs of nodes that
+    surroundings thinned (core/surroundings.py), so a bone keeps its name."""
+    return rows if nodes.uid is None else nodes.uid[rows]
 
 
 def _next_bone_or_end(nodes: Nodes, is_bone: np.ndarray) -> np.ndarray:
