@@ -100,7 +100,8 @@ def test_n_panel_offers_add_tree_without_a_tree(scene):
     cls = panels.VIEW3D_PT_treegen
     cls.draw(Holder(cls, RecordingLayout(log)), bpy.context)
     assert ("operator", "object.treegen_add") in log
-    assert not drawn_props(log)
+    # No tree parameters; only the scene's surroundings to pick before adding one.
+    assert set(drawn_props(log)) == {"treegen_obstacles", "treegen_grove_object"}
 
 
 def test_n_panel_shows_auto_regenerate_and_a_pending_rebuild(scene, monkeypatch):

@@ -13,10 +13,13 @@ import time
 
 import bpy
 
+import mathutils
+
 from ..core import build_tree
+from ..core.grove import build_grove, is_grove
 from ..core.wind import rest_space_axes
 from ..core.params import TreeGrowthProperties
-from . import animation, armature, materials, mesh, render_settings
+from . import animation, armature, materials, mesh, render_settings, surroundings
 from .properties import params_into
 
 PART_KEY = "treegen_part"   # custom property on our mesh objects: "mesh", "lod", "branch"
@@ -87,32 +90,90 @@ def tree_parts(arm_ob) -> list:
     return [c for c in arm_ob.children if c.type == 'MESH' and PART_KEY in c]
 
 
-def create_tree(context, params: TreeGrowthProperties, *, location=None):
-    """A new tree at ``location`` (default: the 3D cursor) in the active collection.
-    Returns (armature object, model). On any error nothing is left behind."""
+def create_tree(context, params: TreeGrowthProperties, *, location=None, obstacles=None):
+    """A new tree at ``location`` (default: the 3D cursor) in the active collection, grown
+    around ``obstacles`` (triangles in tree space; default: the scene's obstacle
+    collection). Returns (armature object, model). On any error nothing is left behind."""
     started = time.perf_counter()
-    model = build_tree(params)
+    location = context.scene.cursor.location.copy() if location is None else location
+    if obstacles is None:
+        space = mathutils.Matrix.Translation(location)
+        obstacles = surroundings.obstacle_triangles(context, space)
+    model = build_tree(params, obstacles)
     ledger = Ledger()
     try:
-        arm_ob = ledger.add(bpy.data.objects.new("Tree", ledger.add(bpy.data.armatures.new("Tree"))))
-        context.collection.objects.link(arm_ob)
-        arm_ob.location = context.scene.cursor.location if location is None else location
-        arm_ob.show_in_front = True
-        armature.configure_display(arm_ob.data)
-        mats = _new_materials(model.params, ledger)
-        _write_tree(context, arm_ob, model, mats, reuse=None, ledger=ledger)
-        _store(arm_ob, model, started)
+        arm_ob = _new_tree(context, model, location, started, ledger)
     except BaseException:
         ledger.rollback()
         raise
     return arm_ob, model
 
 
+def create_grove(context, params: TreeGrowthProperties, *, location=None, obstacles=None):
+    """A grove's trees grown together (core/grove.py) around ``location`` (default: the 3D
+    cursor), each its own armature; every tree stores the grove's parameters and its place,
+    so Regenerate regrows its grove. Returns [(armature object, model)]; on any error
+    nothing is left behind."""
+    started = time.perf_counter()
+    location = context.scene.cursor.location.copy() if location is None else location
+    if obstacles is None:
+        space = mathutils.Matrix.Translation(location)
+        obstacles = surroundings.obstacle_triangles(context, space)
+    grove = build_grove(params, obstacles)
+    base = params.replace(seed=grove[0][0].params.seed)   # the seed resolved for tree 0
+    ledger = Ledger()
+    out = []
+    try:
+        for index, (model, place) in enumerate(grove):
+            arm_ob = _new_tree(context, model, mathutils.Vector(location) + mathutils.Vector(place),
+                               started, ledger)
+            _store_grove(arm_ob, base, index, place)
+            out.append((arm_ob, model))
+    except BaseException:
+        ledger.rollback()
+        raise
+    return out
+
+
+def _new_tree(context, model, location, started, ledger):
+    arm_ob = ledger.add(bpy.data.objects.new("Tree", ledger.add(bpy.data.armatures.new("Tree"))))
+    context.collection.objects.link(arm_ob)
+    arm_ob.location = location
+    arm_ob.show_in_front = True
+    armature.configure_display(arm_ob.data)
+    mats = _new_materials(model.params, ledger)
+    _write_tree(context, arm_ob, model, mats, reuse=None, ledger=ledger)
+    _store(arm_ob, model, started)
+    return arm_ob
+
+
+def _store_grove(arm_ob, params, index, place):
+    """A grove tree keeps the grove's parameters (tree 0's seed), its index and place."""
+    params_into(arm_ob.treegen, params)
+    arm_ob[surroundings.GROVE_INDEX_KEY] = index
+    arm_ob[surroundings.GROVE_PLACE_KEY] = list(place)
+
+
+def _grown(context, arm_ob, params):
+    """The model Regenerate builds: the tree alone, or its place in its regrown grove."""
+    index = arm_ob.get(surroundings.GROVE_INDEX_KEY)
+    if index is None or not is_grove(params):
+        space = arm_ob.matrix_world.copy()
+        return build_tree(params, surroundings.obstacle_triangles(context, space)), None
+    place = mathutils.Vector(arm_ob.get(surroundings.GROVE_PLACE_KEY, (0.0, 0.0, 0.0)))
+    space = arm_ob.matrix_world @ mathutils.Matrix.Translation(-place)
+    grove = build_grove(params, surroundings.obstacle_triangles(context, space))
+    if index >= len(grove):
+        raise ValueError(f"this tree was number {index + 1} of its grove, which now has "
+                         f"{len(grove)} trees: raise grove_columns/grove_rows or add places")
+    return grove[index][0], params.replace(seed=grove[0][0].params.seed)
+
+
 def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
     """Rebuild ``arm_ob``'s tree in place: same objects, names, transforms, parents,
     collections and materials. On error the previous tree stays as it was."""
     started = time.perf_counter()
-    model = build_tree(params)
+    model, grove_params = _grown(context, arm_ob, params)
     old_parts = {_part_key(p): p for p in tree_parts(arm_ob)}
     old_arm = arm_ob.data
     old_meshes = {key: ob.data for key, ob in old_parts.items()}
@@ -132,6 +193,8 @@ def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
         raise
     _drop_old(arm_ob, old_arm, old_parts, old_meshes, reused)
     _store(arm_ob, model, started)
+    if grove_params is not None:
+        params_into(arm_ob.treegen, grove_params)
     return model
 
 

@@ -13,6 +13,7 @@ from contextlib import contextmanager
 import bpy
 
 from ..core.params import TreeGrowthProperties, field_infos, field_kind
+from . import surroundings
 
 
 def _label(f) -> str:
@@ -160,9 +161,11 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Object.treegen = bpy.props.PointerProperty(type=TreeGenSettings)
+    surroundings.register()   # the scene's obstacle collection and grove object
 
 
 def unregister():
+    surroundings.unregister()
     del bpy.types.Object.treegen
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

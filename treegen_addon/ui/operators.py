@@ -66,16 +66,20 @@ class OBJECT_OT_treegen_add(bpy.types.Operator):
                 return {'CANCELLED'}
             self.applied_preset = self.preset
         try:
-            arm_ob, model = build.create_tree(context, params_from(self))
+            trees = _grow_trees(self, context)
         except USER_ERRORS as err:
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
         for ob in context.view_layer.objects.selected:
             ob.select_set(False)
-        arm_ob.select_set(True)
+        for ob, _ in trees:
+            ob.select_set(True)
+        arm_ob, model = trees[0]
         context.view_layer.objects.active = arm_ob
         s = model.stats
         message = f"Tree: {s['bones']} bones, {s['vertices']} vertices, seed {s['seed']}"
+        if len(trees) > 1:
+            message = f"Grove of {len(trees)} trees; first {message}"
         change = fit_render_settings(context, arm_ob)
         self.report({'INFO'}, message + (f"; {raised_text(change)}" if change else ""))
         return {'FINISHED'}
@@ -83,6 +87,21 @@ class OBJECT_OT_treegen_add(bpy.types.Operator):
     def draw(self, context):
         self.layout.prop(self, "preset")
         draw_parameter_sections(self.layout, self, "treegen_add")
+
+
+def _grow_trees(operator, context) -> list:
+    """Add Tree's trees: one, or a grove (grove_columns x grove_rows, grove_positions, or
+    the vertices of the sidebar's grove object, which fill grove_positions)."""
+    from ..blender import surroundings
+    from ..core.grove import is_grove
+    if not operator.grove_positions.strip():
+        places = surroundings.grove_positions_text(context, context.scene.cursor.location)
+        if places:
+            operator.grove_positions = places
+    params = params_from(operator)
+    if is_grove(params):
+        return build.create_grove(context, params)
+    return [build.create_tree(context, params)]
 
 
 class _ActiveTreeOperator:
@@ -253,8 +272,54 @@ class OBJECT_OT_treegen_delete_preset(bpy.types.Operator):
         return {'FINISHED'}
 
 
+class POSE_OT_treegen_prune(bpy.types.Operator):
+    """Cut off the selected bones' branches (and what grows from them); the cut is stored in
+    the tree's pruned_branches, so Regenerate, presets and the command line repeat it"""
+
+    bl_idname = "pose.treegen_prune"
+    bl_label = "Prune"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return (context.mode == 'POSE' and build.is_tree(context.active_object)
+                and bool(context.selected_pose_bones))
+
+    def execute(self, context):
+        from ..core.surroundings import pruned_uids
+        arm_ob = context.active_object
+        settings = arm_ob.treegen
+        picked, roots = set(), []
+        for pb in context.selected_pose_bones:
+            if pb.id_data != arm_ob or not pb.name.startswith("Branch_"):
+                continue
+            if pb.parent is None:
+                roots.append(pb.name)   # a trunk's root: the whole tree would go
+                continue
+            picked.add(int(pb.name[len("Branch_"):]))
+        if not picked:
+            self.report({'ERROR'}, "Nothing to prune: select branch bones (a trunk's root "
+                        "bone cannot be pruned)")
+            return {'CANCELLED'}
+        previous = settings.pruned_branches
+        with updates_muted():
+            settings.pruned_branches = ", ".join(
+                str(u) for u in sorted(set(pruned_uids(previous)) | picked))
+        bpy.ops.object.mode_set(mode='OBJECT')
+        result = regenerate(self, context, arm_ob)
+        if result == {'CANCELLED'}:
+            with updates_muted():
+                settings.pruned_branches = previous
+        bpy.ops.object.mode_set(mode='POSE')
+        if result == {'FINISHED'}:
+            note = f" (kept trunk roots {', '.join(roots)})" if roots else ""
+            self.report({'INFO'}, f"Pruned {len(picked)} branches{note}")
+        return result
+
+
 classes = (
     OBJECT_OT_treegen_add,
+    POSE_OT_treegen_prune,
     OBJECT_OT_treegen_regenerate,
     OBJECT_OT_treegen_fit_render_settings,
     OBJECT_OT_treegen_new_seed,

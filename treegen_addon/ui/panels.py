@@ -24,6 +24,7 @@ class VIEW3D_PT_treegen(bpy.types.Panel):
         if not build.is_tree(ob):
             layout.label(text="Select a TreeGen tree, or add one:")
             layout.operator("object.treegen_add", text="Add Tree", icon='ADD')
+            self._draw_surroundings(layout, context)
             return
         settings = ob.treegen
         row = layout.row(align=True)
@@ -47,8 +48,18 @@ class VIEW3D_PT_treegen(bpy.types.Panel):
         row.operator("object.treegen_save_preset", text="", icon='ADD')
         row.operator_menu_enum("object.treegen_delete_preset", "preset", text="", icon='REMOVE')
         draw_parameter_sections(layout, settings, "treegen_panel")
+        self._draw_surroundings(layout, context)
         layout.separator()
         layout.operator("object.treegen_convert_plain", icon='ARMATURE_DATA')
+
+    @staticmethod
+    def _draw_surroundings(layout, context):
+        """What the scene offers a tree to grow into (not parameters: scene objects)."""
+        box = layout.box()
+        box.prop(context.scene, "treegen_obstacles")
+        box.prop(context.scene, "treegen_grove_object")
+        if context.mode == 'POSE':
+            box.operator("pose.treegen_prune", icon='X')
 
     @staticmethod
     def _draw_render_settings(layout, context, ob):
