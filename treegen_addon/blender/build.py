@@ -135,6 +135,20 @@ def create_grove(context, params: TreeGrowthProperties, *, location=None, obstac
     return out
 
 
+def place_tree(context, model, location, *, grove_params=None, index=0, place=(0, 0, 0)):
+    """A tree from a model already grown (a grove's, grown once for several scenes); with
+    ``grove_params`` it stores them and its place in the grove. On error nothing is left."""
+    ledger = Ledger()
+    try:
+        arm_ob = _new_tree(context, model, location, time.perf_counter(), ledger)
+        if grove_params is not None:
+            _store_grove(arm_ob, grove_params, index, place)
+    except BaseException:
+        ledger.rollback()
+        raise
+    return arm_ob
+
+
 def _new_tree(context, model, location, started, ledger):
     arm_ob = ledger.add(bpy.data.objects.new("Tree", ledger.add(bpy.data.armatures.new("Tree"))))
     context.collection.objects.link(arm_ob)

@@ -93,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--format", metavar="FMT", action="append", default=[], dest="formats",
                      help=f"output format, repeatable or a comma list: {', '.join(FORMATS)} "
                           f"(default: {','.join(DEFAULT_FORMATS)})")
+    gen.add_argument("--obstacles", metavar="FILES", default=None,
+                     help="comma-separated mesh files (.obj, .stl, .glb, .gltf) the trees "
+                          "grow around, placed as the files say with the tree at the origin")
     gen.add_argument("--out", metavar="DIR", default=".",
                      help="output folder, created if missing (default: the current folder)")
     gen.add_argument("--name", metavar="PATTERN", default=DEFAULT_NAME,

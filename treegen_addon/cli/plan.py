@@ -53,6 +53,7 @@ class Plan:
     carried: list = dataclasses.field(default_factory=list)
     only_missing: Path | None = None
     cluster: str | None = None     # --cluster: a Dask scheduler's address, or local:N
+    obstacles: list = dataclasses.field(default_factory=list)   # --obstacles: checked paths
 
 
 def load_base(args) -> tuple[TreeGrowthProperties, str, str | None]:
@@ -246,6 +247,7 @@ def make_plan(args) -> Plan:
         cluster_address.check(args.cluster)
     base, label, source = load_base(args)
     params = check_image_files(apply_overrides(base, args))
+    obstacles = check_obstacle_files(getattr(args, "obstacles", None))
     seeds = plan_seeds(params, args)
     formats = parse_formats(args.formats)
     out = Path(args.out).expanduser()
@@ -278,8 +280,7 @@ def make_plan(args) -> Plan:
     for index, seed, name in named:
         tree_params = params.replace(seed=seed)
         outputs, kept, conflicts = [], [], []
-        for fmt in formats:
-            path = out / f"{name}.{fmt}"
+        for fmt, path in output_paths(out, name, formats, tree_params):
             if path.exists() and path.is_dir():
                 raise UsageError(f"{str(path)!r} is a folder")
             if not path.exists() or args.force:
@@ -302,7 +303,35 @@ def make_plan(args) -> Plan:
                 trees=trees, manifest=manifest, jobs=args.jobs, force=args.force,
                 quiet=args.quiet, verbose=args.verbose,
                 generator=f"TreeGen {treegen_version() or ''}".strip(), run=run,
-                carried=carried, only_missing=only_missing, cluster=args.cluster)
+                carried=carried, only_missing=only_missing, cluster=args.cluster,
+                obstacles=obstacles)
+
+
+def output_paths(out: Path, name: str, formats: list, params: TreeGrowthProperties) -> list:
+    """[(format, path)] of one task: ``<name>.<fmt>``, or for a grove exported one file per
+    tree ``<name>_<i>.<fmt>``, i from 1."""
+    from ..core.grove import grove_places, is_grove
+    if is_grove(params) and params.grove_files == "per_tree":
+        count = len(grove_places(params))
+        return [(fmt, out / f"{name}_{i}.{fmt}") for fmt in formats
+                for i in range(1, count + 1)]
+    return [(fmt, out / f"{name}.{fmt}") for fmt in formats]
+
+
+def check_obstacle_files(text: str | None) -> list:
+    """--obstacles: every file read now (a bad one is a usage error before anything is
+    built); the absolute paths the workers read again."""
+    if text is None:
+        return []
+    from ..formats.obstacle_files import ObstacleFileError, read_obstacles
+    paths = [Path(p.strip()).expanduser() for p in text.split(",") if p.strip()]
+    if not paths:
+        raise UsageError("--obstacles: name at least one mesh file")
+    try:
+        read_obstacles(paths)
+    except ObstacleFileError as err:
+        raise UsageError(str(err)) from None
+    return [str(p.resolve()) for p in paths]
 
 
 def _paths(tree: Tree) -> list:

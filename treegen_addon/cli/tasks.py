@@ -23,7 +23,8 @@ def task(tree: Tree, plan: Plan) -> dict:
     return {"index": tree.index, "name": tree.name, "preset": plan.label, "seed": tree.seed,
             "params": tree.params.to_dict(), "force": plan.force, "verbose": plan.verbose,
             "outputs": [(fmt, str(path)) for fmt, path in tree.outputs],
-            "record": records.make_record(tree.params, plan.generator)}
+            "record": records.make_record(tree.params, plan.generator),
+            "obstacles": list(plan.obstacles)}
 
 
 def header(tree: Tree, plan: Plan) -> dict:

@@ -35,16 +35,39 @@ def reset_scene() -> None:
     ensure_properties()
 
 
-def build(params: TreeGrowthProperties):
-    """The tree at the origin of a fresh scene; (armature object, model)."""
+def build(params: TreeGrowthProperties, obstacles=None):
+    """The tree at the origin of a fresh scene, grown around ``obstacles`` (triangles, or
+    None); (armature object, model)."""
     from ..build import create_tree
     reset_scene()
-    arm_ob, model = create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))
+    arm_ob, model = create_tree(bpy.context, params, location=(0.0, 0.0, 0.0),
+                                obstacles=obstacles)
     # The saved .blend renders the crown in Cycles as it should (render_settings.py).
     render_settings.raise_transparent_bounces(
         bpy.context.scene, arm_ob.treegen.stats()["transparent_bounces"])
     _play_one_loop(arm_ob)
     return arm_ob, model
+
+
+def grove_scenes(params: TreeGrowthProperties, obstacles=None):
+    """A grove for export, grown once (core/grove.py): yields (tree index or None, [(arm_ob,
+    model)]) - every tree in one fresh scene (index None) with grove_files "one", else one
+    fresh scene per tree, the tree at its grove place."""
+    from ...core.grove import build_grove
+    from ..build import place_tree
+    grove = build_grove(params, obstacles)
+    base = params.replace(seed=grove[0][0].params.seed)
+    members = [(i, model, place) for i, (model, place) in enumerate(grove)]
+    groups = ([(None, members)] if params.grove_files == "one"
+              else [(member[0], [member]) for member in members])
+    for index, group in groups:
+        reset_scene()
+        trees = [(place_tree(bpy.context, model, place, grove_params=base, index=i,
+                             place=place), model) for i, model, place in group]
+        needed = max(arm.treegen.stats()["transparent_bounces"] for arm, _ in trees)
+        render_settings.raise_transparent_bounces(bpy.context.scene, needed)
+        _play_one_loop(trees[0][0])
+        yield index, trees
 
 
 def _play_one_loop(arm_ob) -> None:

@@ -9,10 +9,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from ...core.grove import is_grove
 from ...core.params import TreeGrowthProperties
 from ...formats import failures
+from ...formats.obstacle_files import read_obstacles
 from ...formats.tree_task import result_header
-from .scene import build, tree_counts
+from .scene import build, grove_scenes, tree_counts
 from .writers import write_output
 
 
@@ -61,12 +63,13 @@ def run_task(task: dict) -> dict:
     with captured_output(not task.get("verbose")) as log_text:
         try:
             params = TreeGrowthProperties.from_dict(task["params"])
-            arm_ob, model = build(params)
-            result["counts"] = tree_counts(arm_ob, model)
-            for fmt, final in task["outputs"]:
-                result["files"].append(write_output(fmt, Path(final), arm_ob,
-                                                    force=task["force"],
-                                                    record=task.get("record")))
+            obstacles = read_obstacles(task["obstacles"]) if task.get("obstacles") else None
+            for outputs, arm_ob, counts in _scenes(task, params, obstacles):
+                result.setdefault("counts", counts)
+                for fmt, final in outputs:
+                    result["files"].append(write_output(fmt, Path(final), arm_ob,
+                                                        force=task["force"],
+                                                        record=task.get("record")))
             fmt = final = None
         except Exception as err:  # one tree failing must not stop the batch (see failures)
             failure = failures.describe(err, writing=final, writer=fmt)
@@ -79,6 +82,23 @@ def run_task(task: dict) -> dict:
         result["status"] = "skipped"
     result["seconds"] = round(time.perf_counter() - started, 3)
     return result
+
+
+def _scenes(task: dict, params, obstacles):
+    """(outputs, armature the writers export, counts) per scene to export: the one tree; a
+    grove's trees together; or each grove tree with its ``<name>_<i>`` files."""
+    if not is_grove(params):
+        arm_ob, model = build(params, obstacles)
+        yield task["outputs"], arm_ob, tree_counts(arm_ob, model)
+        return
+    for index, trees in grove_scenes(params, obstacles):
+        arm_ob, model = trees[0]
+        counts = dict(tree_counts(arm_ob, model), grove_trees=len(trees) if index is None else 1)
+        if index is None:
+            yield task["outputs"], arm_ob, counts
+        else:
+            stem = f"{task['name']}_{index + 1}"
+            yield [(f, p) for f, p in task["outputs"] if Path(p).stem == stem], arm_ob, counts
 
 
 def _tail(text: str, lines: int = 20) -> str:
