@@ -3,7 +3,7 @@ Blender's own floor for data of the same size, measured in the same run.
 
 Run with a bpy venv's python from the repository root (``make bench``, ``make bench-huge``)::
 
-    python bench/bench.py                  # W-default (seeds 1-20), W-large and W-shape (1-5)
+    python bench/bench.py                  # W-default (seeds 1-20), W-large, W-shape, W-light (1-5)
     python bench/bench.py --huge           # W-huge only (seed 1); merges into out/bench.json
     python bench/bench.py --quick          # W-default, 2 seeds (the smoke test)
     python bench/bench.py --profile W-large  # cProfile of one operator call and its glb export
@@ -95,6 +95,7 @@ import numpy as np  # noqa: E402
 import treegen_addon  # noqa: E402
 from treegen_addon.blender import build, export, mesh as blender_mesh  # noqa: E402
 from treegen_addon.core import growth, mesh as core_mesh, skeleton, wind  # noqa: E402
+from treegen_addon.core import surroundings  # noqa: E402
 from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
 
 perf = time.perf_counter
@@ -111,6 +112,9 @@ SHAPE = dict(LARGE, gravity=15.0, length_ratio_1=0.6, length_ratio_2=0.7,
              split_chance_by_order=0.8, crown_shape="conical", branch_placement="whorl",
              whorl_branches=3, dominant_trunk=True, base_flare=0.5, leaf_cards=2,
              leaf_orientation="upward", two_split_chance=45.0)
+# W-large grown in light and shade (core/surroundings.py, Palubicki et al.'s shadow grid):
+# its core cost per node is held against W-large's, per node grown and per node kept.
+LIGHT = dict(LARGE, light=True)
 WORKLOADS = {
     "W-default": dict(params={}, seeds=list(range(1, 21)), warm=True),
     # The glTF export of a W-large tree takes seconds, so it is timed on one tree: the seed
@@ -118,8 +122,10 @@ WORKLOADS = {
     "W-large": dict(params=LARGE, seeds=list(range(1, 6)), warm=False, export="median"),
     "W-huge": dict(params=HUGE, seeds=[1], warm=False, export="median"),
     "W-shape": dict(params=SHAPE, seeds=list(range(1, 6)), warm=False),
+    "W-light": dict(params=LIGHT, seeds=list(range(1, 6)), warm=False),
 }
 SHAPE_PER_NODE_LIMIT = 1.5   # W-shape's core cost per node over W-large's
+LIGHT_PER_NODE_LIMIT = 3.0   # W-light's core cost per grown node over W-large's
 COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
 # Targets on bpy 5.0.1, 2 cores: (workload, name, stage or "ratio", limit).
 TARGETS = [
@@ -194,6 +200,11 @@ def run_core(params: TreeGrowthProperties) -> tuple[dict, dict, dict]:
     t = {}
     t0 = perf()
     nodes, branches = growth.grow(used, seed)
+    grown, light = len(nodes), {}
+    t_light = perf()
+    if surroundings.affects(used):
+        kept, light = surroundings.settle([surroundings.Placed(used, nodes)])
+        nodes, branches = kept[0]
     t1 = perf()
     extra = ((used.max_bones,) if "max_bones" in inspect.signature(skeleton.build_skeleton).parameters
              and hasattr(used, "max_bones") else ())
@@ -203,11 +214,15 @@ def run_core(params: TreeGrowthProperties) -> tuple[dict, dict, dict]:
     t3 = perf()
     keys = wind.build_wind(bones, used) if used.wind_enabled else None
     t4 = perf()
-    t.update(core_grow=t1 - t0, core_skeleton=t2 - t1, core_mesh=t3 - t2, core_wind=t4 - t3,
-             core_total=t4 - t0)
+    t.update(core_grow=t_light - t0, core_skeleton=t2 - t1, core_mesh=t3 - t2,
+             core_wind=t4 - t3, core_total=t4 - t0)
+    if light:
+        t["core_light"] = t1 - t_light
     counts = {"nodes": len(nodes), "branches": len(branches.begin), "bones": len(bones),
               "fronds": int((nodes.type == 4).sum()), "vertices": arrays.vertex_count,
               "triangles": arrays.triangle_count}
+    if light:
+        counts.update(grown_nodes=grown, light_grid_bytes=light["light_grid_bytes"])
     model = {"mesh": arrays, "bones": bones, "wind": keys, "params": used}
     return t, counts, model
 
@@ -598,6 +613,26 @@ def run_sample(workload: str, seed: int, tmp: str, *, warm: bool, export: bool,
     return {"seed": seed, "times": times, "counts": counts, "info": info}
 
 
+def light_report(lit: dict, large: dict) -> str:
+    """W-light against W-large: core cost per node grown (the chapter's nodes the light
+    pass visits) and per node kept, and the shade grid's memory."""
+    per_seed = lit["counts_per_seed"]
+    grown = statistics.median(c["grown_nodes"] for c in per_seed)
+    kept = statistics.median(c["nodes"] for c in per_seed)
+    grid = statistics.median(c["light_grid_bytes"] for c in per_seed)
+    core = lit["stages"]["core_total"]["median"]
+    light = lit["stages"]["core_light"]["median"]
+    chapter = large["stages"]["core_total"]["per_node_median"]
+    per_grown, per_kept = core / grown / chapter, core / kept / chapter
+    lit["light"] = {"grown_nodes": grown, "kept_nodes": kept, "grid_bytes": grid,
+                    "per_grown_node_vs_w_large": per_grown, "per_kept_node_vs_w_large": per_kept}
+    return (f"W-light: {grown:.0f} nodes grown, {kept:.0f} kept; light pass {fmt(light)} of "
+            f"core {fmt(core)}; shade grid {grid / 2**20:.1f} MiB\n"
+            f"target W-light core per grown node <= {LIGHT_PER_NODE_LIMIT}x W-large's: "
+            f"{per_grown:.2f}x -> {'MET' if per_grown <= LIGHT_PER_NODE_LIMIT else 'MISSED'} "
+            f"(per kept node: {per_kept:.2f}x)")
+
+
 def median_seed(workload: str, seeds) -> int:
     """The seed whose tree has the median node count (growth only)."""
     sizes = []
@@ -830,7 +865,7 @@ def main(argv=None) -> int:
     elif args.quick:
         names = ["W-default"]
     else:
-        names = ["W-default", "W-large", "W-shape"]
+        names = ["W-default", "W-large", "W-shape", "W-light"]
     limit = 2 if args.quick and not args.seeds else args.seeds
 
     def log(msg):
@@ -861,6 +896,10 @@ def main(argv=None) -> int:
                  / large["stages"]["core_total"]["per_node_median"])
         print(f"target W-shape core per node <= {SHAPE_PER_NODE_LIMIT}x W-large's: {ratio:.2f}x "
               f"-> {'MET' if ratio <= SHAPE_PER_NODE_LIMIT else 'MISSED'}")
+    lit = next((e for e in merged if e["workload"] == "W-light"), None)
+    if lit is not None and large is not None:
+        print(light_report(lit, large))
+        merge_json(out_dir / "bench.json", [lit])   # with its "light" entry
     import cards
     print(cards.table(cards.measure(out_dir)))
     print()

@@ -95,8 +95,10 @@ PARALLEL_SHARD = "--shard {}/8"
 MERGE = "treegen manifest merge forest/manifest.json forest/manifests/shard-*.json"
 ONLY_MISSING = "--only-missing /shared/forest/manifest.json"
 LOCAL_CLUSTER = "--cluster local:4"
+GROVE = "--obstacles wall.obj"
 RUN = (FORMS_BROADLEAF, FORMS_BROADLEAF_DEFAULT_FORMAT, FORMS_SEED_7, VIEW, GAME_BATCH,
-       USER_PRESET, PARAMS_FILE, SCRIPT, PARALLEL_SHARD, MERGE, ONLY_MISSING, LOCAL_CLUSTER)
+       USER_PRESET, PARAMS_FILE, SCRIPT, PARALLEL_SHARD, MERGE, ONLY_MISSING, LOCAL_CLUSTER,
+       GROVE)
 SYNOPSIS_HEADING = "Commands"           # docs/cli.md's list of commands: checked with --help
 
 
@@ -271,12 +273,23 @@ def files_of_run(args: list, cwd: Path) -> set[str]:
             continue
         name = pattern.format(preset=label, seed=seed, index=index)
         for fmt in formats:
-            files.add((out / f"{name}.{fmt}").as_posix())
-            if fmt in ("fbx", "blend"):
-                files.add((out / f".{name}.{fmt}.treegen.json").as_posix())
+            for stem in grove_stems(args, name):
+                files.add((out / f"{stem}.{fmt}").as_posix())
+                if fmt in ("fbx", "blend"):
+                    files.add((out / f".{stem}.{fmt}.treegen.json").as_posix())
     if option(args, "--manifest"):
         files.add(Path(option(args, "--manifest")).as_posix())
     return {os.path.normpath(f) for f in files}
+
+
+def grove_stems(args: list, name: str) -> list[str]:
+    """A task's file stems (docs/cli.md, *Groves and obstacles*): the name, or for a grid
+    grove written per tree ``{name}_{i}``, i from 1."""
+    sets = dict(a.split("=", 1) for i, a in enumerate(args) if i and args[i - 1] == "--set")
+    if sets.get("grove_files") != "per_tree":
+        return [name]
+    count = int(sets.get("grove_columns", 1)) * int(sets.get("grove_rows", 1))
+    return [f"{name}_{i}" for i in range(1, count + 1)]
 
 
 def files_in(folder: Path) -> set[str]:
@@ -479,6 +492,29 @@ def test_example_parameter_file(folders):
     assert record["params"]["max_iteration_count"] == 14
     assert record["params"]["wind_enabled"] is False
     assert record["params"]["leaf_image"] == str((cwd / "textures/needles.png").resolve())
+
+
+def test_example_grove_beside_a_wall(folders):
+    """Nine spruces grown together beside a wall, one file per tree: each is its own rig."""
+    cwd, home = folders
+    (example,) = the(GROVE)
+    wall = cwd / "wall.obj"   # 16 m long, 12 m high, 4 m from the grove's centre (Y up)
+    corners = [(x, y, z) for y in (0.0, 12.0) for z in (-8.0, 8.0) for x in (-4.2, -4.0)]
+    wall.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in corners)
+                    + "f 1 2 4 3\nf 5 7 8 6\nf 1 5 6 2\nf 3 4 8 7\nf 1 3 7 5\nf 2 6 8 4\n")
+    args, _ = run_example(example.text, cwd, home)
+    assert files_in(cwd) == files_of_run(args, cwd) | {"wall.obj"}
+    assert len(files_of_run(args, cwd)) == 9
+    from treegen_addon.core.grove import build_grove
+    from treegen_addon.formats.obstacle_files import read_obstacles
+    params = presets.load_preset("spruce").replace(
+        light=True, grove_columns=3, grove_rows=3, grove_files="per_tree", seed=5,
+        wind_period=2.0)
+    grove = build_grove(params, read_obstacles([wall]))
+    for i in (1, 5, 9):
+        doc = glb_json(cwd / f"stand/spruce_5_{i}.glb")
+        joints = [doc["nodes"][j]["name"] for j in doc["skins"][0]["joints"]]
+        assert joints == grove[i - 1][0].bones.names
 
 
 def test_example_shell_script(folders):

@@ -117,9 +117,12 @@ class ShadeGrid:
         if len(points) == 0:
             return
         offsets, weights = self._stamp
-        cells = (self._inner_index(points)[:, None] + offsets[None, :]).ravel()
-        amounts = weights[None, :] if cover is None else cover[:, None] * weights[None, :]
-        np.add.at(self.shade, cells, np.broadcast_to(amounts, (len(points), len(offsets))).ravel())
+        # Points in one cell cast one pyramid with their covers summed (in point order).
+        cells, inverse = np.unique(self._inner_index(points), return_inverse=True)
+        cover = np.ones(len(points)) if cover is None else cover
+        total = np.bincount(inverse.ravel(), weights=cover, minlength=len(cells))
+        targets = (cells[:, None] + offsets[None, :]).ravel()
+        np.add.at(self.shade, targets, (total[:, None] * weights[None, :]).ravel())
 
     def exposure(self, points: np.ndarray, own_cover=None) -> np.ndarray:
         """Light exposure in [0, 1] (fractions of C). ``own_cover``: the points already
