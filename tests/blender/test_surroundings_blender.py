@@ -96,3 +96,14 @@ def test_prune_in_pose_mode_removes_the_branch_and_is_stored(scene):
     for name, head in zip(cut.bones.names, cut.bones.head.tolist()):
         assert kept[name] == head                                  # every other bone as before
     bpy.ops.object.mode_set(mode='OBJECT')
+
+
+def test_new_seed_clears_the_prunes_of_the_old_tree(scene):
+    assert bpy.ops.object.treegen_add(seed=3) == {'FINISHED'}
+    arm_ob = bpy.context.active_object
+    limb = next(b.name for b in arm_ob.data.bones if b.parent is not None)
+    arm_ob.treegen.pruned_branches = limb[len("Branch_"):]        # a live edit regrows it
+    build.regenerate_tree(bpy.context, arm_ob, params_from(arm_ob.treegen))
+    assert limb not in {b.name for b in arm_ob.data.bones}
+    assert bpy.ops.object.treegen_new_seed() == {'FINISHED'}
+    assert arm_ob.treegen.pruned_branches == "" and arm_ob.treegen.seed != 3

@@ -174,3 +174,47 @@ def test_grove_places_and_seeds():
     assert grove_places(p.replace(grove_positions="0,0; 3,1.5")) == [(0.0, 0.0, 0.0), (3.0, 1.5, 0.0)]
     trees = build_grove(p.replace(grove_columns=2, grove_rows=1))
     assert [m.params.seed for m, _ in trees] == [7, 8]
+
+
+# --- the same on every Blender line --------------------------------------------------------
+
+CROSS_VERSION = r"""
+import hashlib, bpy
+from tests.helpers.surroundings import box
+from treegen_addon.core import build_tree
+from treegen_addon.core.grove import build_grove
+from treegen_addon.formats.presets import load_preset
+h = hashlib.sha256()
+p = load_preset("broadleaf").replace(seed=4, light=True, light_sky_weight=0.3,
+                                     light_sky_direction=(0.5, 0.0, 1.0), pruned_branches="40")
+models = [build_tree(p, obstacles=box((-1.2, -8, 0), (-1.0, 8, 12)))]
+models += [m for m, _ in build_grove(load_preset("spruce").replace(
+    seed=2, light=True, grove_columns=2, grove_rows=2, grove_jitter=0.7))]
+for m in models:
+    for a in (m.nodes.position, m.nodes.direction, m.nodes.right, m.nodes.uid,
+              m.bones.matrix, m.mesh.positions, m.wind.quaternions):
+        h.update(a.tobytes())
+print(bpy.app.version_string, h.hexdigest())
+"""
+
+
+def test_surroundings_are_identical_under_every_blender_line():
+    import pathlib
+    import subprocess
+    root = pathlib.Path(__file__).resolve().parents[2]
+    pythons = [root / ".venv" / "bin" / "python", root / ".venv42" / "bin" / "python"]
+    results = [subprocess.run([str(p), "-c", CROSS_VERSION], cwd=root, capture_output=True,
+                              text=True, check=True).stdout.split()[-2:] for p in pythons]
+    assert len({r[0] for r in results}) == 2, results
+    assert len({r[1] for r in results}) == 1, f"surroundings differ between lines: {results}"
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_edge_trees_of_a_grove_lean_outward(seed):
+    grove = build_grove(_spruce(seed=seed, grove_columns=3, grove_rows=3, grove_spacing=3.0))
+    for index in (1, 3, 5, 7):                  # the middle of each edge
+        model, place = grove[index]
+        alone = build_tree(_spruce(seed=model.params.seed))
+        outward = np.sign(np.array(place[:2]))
+        leaves = lambda m: m.nodes.position[m.nodes.type == 4, :2].mean(axis=0) @ outward
+        assert leaves(model) > leaves(alone) + 0.25

@@ -179,12 +179,19 @@ class OBJECT_OT_treegen_new_seed(_ActiveTreeOperator, bpy.types.Operator):
     def execute(self, context):
         arm_ob = context.active_object
         previous = arm_ob.treegen.seed
+        # A new seed grows another tree, whose node numbers name other branches: its
+        # prunes (pruned_branches) do not carry over.
+        pruned = arm_ob.treegen.pruned_branches
         with updates_muted():  # one rebuild, below, not one more for the seed's change
             arm_ob.treegen.seed = random.SystemRandom().randint(1, 2**31 - 1)
+            arm_ob.treegen.pruned_branches = ""
         result = regenerate(self, context, arm_ob)
         if result == {'CANCELLED'}:
             with updates_muted():
                 arm_ob.treegen.seed = previous
+                arm_ob.treegen.pruned_branches = pruned
+        elif pruned:
+            self.report({'INFO'}, "New seed: the pruned branches of the old tree were cleared")
         return result
 
 
