@@ -63,7 +63,11 @@ def pruned_uids(text: str) -> list[int]:
 
 def affects(p: TreeGrowthProperties, obstacles=None) -> bool:
     """Does anything here change a tree grown with ``p``? (False: the chapter's tree.)"""
-    return bool(p.light or obstacles is not None or p.pruned_branches.strip())
+    return bool(p.light or _has(obstacles) or p.pruned_branches.strip())
+
+
+def _has(obstacles) -> bool:
+    return obstacles is not None and len(obstacles) > 0
 
 
 def settle(trees: list[Placed], obstacles: np.ndarray | None = None) -> tuple[list, dict]:
@@ -72,7 +76,7 @@ def settle(trees: list[Placed], obstacles: np.ndarray | None = None) -> tuple[li
     its first tree's parameters."""
     p = trees[0].params
     stand = _Stand(trees)
-    if not p.light and obstacles is None:
+    if not p.light and not _has(obstacles):
         stand.prune_only()
         return stand.result(), {"pruned": stand.pruned_count}
     stand.grow(p, obstacles)
@@ -164,7 +168,7 @@ class _Stand:
         grid = ShadeGrid(np.min(lo, axis=0), np.max(hi, axis=0), p.light_cell_size,
                          p.light_shadow_depth, p.light_shadow_strength,
                          p.light_shadow_falloff, reach=p.light_perception_distance)
-        if obstacles is not None and len(obstacles):
+        if _has(obstacles):
             self.stats["obstacle_cells"] = grid.mark_solid(obstacles)
             if p.light:
                 grid.cast_from_solid()
