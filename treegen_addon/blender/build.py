@@ -95,10 +95,7 @@ def create_tree(context, params: TreeGrowthProperties, *, location=None, obstacl
     around ``obstacles`` (triangles in tree space; default: the scene's obstacle
     collection). Returns (armature object, model). On any error nothing is left behind."""
     started = time.perf_counter()
-    location = context.scene.cursor.location.copy() if location is None else location
-    if obstacles is None:
-        space = mathutils.Matrix.Translation(location)
-        obstacles = surroundings.obstacle_triangles(context, space)
+    location, obstacles = _placed(context, location, obstacles)
     model = build_tree(params, obstacles)
     ledger = Ledger()
     try:
@@ -115,10 +112,7 @@ def create_grove(context, params: TreeGrowthProperties, *, location=None, obstac
     so Regenerate regrows its grove. Returns [(armature object, model)]; on any error
     nothing is left behind."""
     started = time.perf_counter()
-    location = context.scene.cursor.location.copy() if location is None else location
-    if obstacles is None:
-        space = mathutils.Matrix.Translation(location)
-        obstacles = surroundings.obstacle_triangles(context, space)
+    location, obstacles = _placed(context, location, obstacles)
     grove = build_grove(params, obstacles)
     base = params.replace(seed=grove[0][0].params.seed)   # the seed resolved for tree 0
     ledger = Ledger()
@@ -133,6 +127,15 @@ def create_grove(context, params: TreeGrowthProperties, *, location=None, obstac
         ledger.rollback()
         raise
     return out
+
+
+def _placed(context, location, obstacles):
+    """(location, obstacles) of a new tree: the 3D cursor unless given, and the scene's
+    obstacle collection in the space of a tree standing there unless given."""
+    location = context.scene.cursor.location.copy() if location is None else location
+    if obstacles is None:
+        obstacles = surroundings.obstacle_triangles(context, mathutils.Matrix.Translation(location))
+    return location, obstacles
 
 
 def place_tree(context, model, location, *, grove_params=None, index=0, place=(0, 0, 0)):
