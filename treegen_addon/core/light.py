@@ -29,6 +29,7 @@ import numpy as np
 
 FULL_LIGHT = 1.0            # C: the exposure of a bud no shadow reaches
 MAX_CELLS = 4_000_000       # the grid's bound: 32 MB of float64 shade + 4 MB of solid flags
+CAST_BATCH = 1_000_000      # shadow increments added per np.add.at call (its index arrays)
 
 
 def _unit_directions() -> np.ndarray:
@@ -121,8 +122,12 @@ class ShadeGrid:
         cells, inverse = np.unique(self._inner_index(points), return_inverse=True)
         cover = np.ones(len(points)) if cover is None else cover
         total = np.bincount(inverse.ravel(), weights=cover, minlength=len(cells))
-        targets = (cells[:, None] + offsets[None, :]).ravel()
-        np.add.at(self.shade, targets, (total[:, None] * weights[None, :]).ravel())
+        # In slices, so the temporary index arrays stay small (a few MB) for any tree.
+        step = max(1, CAST_BATCH // len(offsets))
+        for start in range(0, len(cells), step):
+            part = slice(start, start + step)
+            targets = (cells[part, None] + offsets[None, :]).ravel()
+            np.add.at(self.shade, targets, (total[part, None] * weights[None, :]).ravel())
 
     def exposure(self, points: np.ndarray, own_cover=None) -> np.ndarray:
         """Light exposure in [0, 1] (fractions of C). ``own_cover``: the points already

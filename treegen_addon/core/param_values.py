@@ -242,7 +242,7 @@ def _surroundings_problems(p) -> list[str]:
     if p.light and p.light_sky_weight > 0 and _length(p.light_sky_direction) < 1e-9:
         problems.append("light_sky_direction: must not be the zero vector while "
                         "light_sky_weight is above 0")
-    if p.grove_positions.strip():
+    if isinstance(p.grove_positions, str) and p.grove_positions.strip():
         try:
             _grove_places(p.grove_positions)
         except ValueError as err:
@@ -250,8 +250,9 @@ def _surroundings_problems(p) -> list[str]:
     if p.grove_columns * p.grove_rows > 256:
         problems.append(f"grove_columns x grove_rows ({p.grove_columns * p.grove_rows}) must "
                         "not exceed 256 trees")
-    for word in p.pruned_branches.replace(",", " ").split():
-        if not word.isdigit():
+    pruned = p.pruned_branches if isinstance(p.pruned_branches, str) else ""
+    for word in pruned.replace(",", " ").split():
+        if not (word.isascii() and word.isdigit()):
             problems.append(f"pruned_branches: {word!r} is not a node number (expected "
                             "whole numbers >= 0 separated by commas)")
             break

@@ -54,7 +54,7 @@ def pruned_uids(text: str) -> list[int]:
     Raises ValueError naming the field for anything but whole numbers >= 0."""
     out = set()
     for word in text.replace(",", " ").split():
-        if not word.isdigit():
+        if not (word.isascii() and word.isdigit()):
             raise ValueError(f"pruned_branches: {word!r} is not a node number (expected whole "
                              "numbers >= 0, the <uid> of Branch_<uid> bones, separated by commas)")
         out.add(int(word))
