@@ -1,8 +1,9 @@
 """Levels of detail: coarser meshes of the same virtual tree, bound to the same bones.
 
 Each level drops what the eye misses first at a distance: ring sides, rings on thin
-branches, and fronds; a tree with twigs gets the chapter's cluster cards instead. A level is made coarser step by step until it has at most half the
-triangles of the level before (or nothing more can go).
+branches, and fronds; a tree with twigs gets the chapter's cluster cards instead. A level
+is made coarser step by step until it has at most half the triangles of the level before
+(or nothing more can go).
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 AddBranchFrond, BuildSkinInfo), built with numpy - one array operation per node kind.
 
 Layout: vertices and triangles are grouped by branch (in BEGIN order); inside a branch come
-the rings and the tip along the branch, then the branch's fronds. Each vertex is bound with
-weight 1 to one bone, as the seed's rigid skin.
+the rings and the tip along the branch, then the branch's fronds (their cards or, with
+twig_leaves, their twigs: core/twigs.py). Each vertex is bound with weight 1 to one bone, as
+the seed's rigid skin.
 """
 
 from __future__ import annotations

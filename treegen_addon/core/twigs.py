@@ -87,8 +87,9 @@ def build(nodes: Nodes, uids: np.ndarray, frames: list, size: np.ndarray,
 
     ``frames`` are the card frames (right, ortho, axis), each (n, 3); ``size`` the cards'
     (n, 3) sizes, whose height is the twig's length; ``v_node`` the fronds' bark V.
-    Returns arrays per frond: ``positions`` (n, V, 3), ``triangles`` (n, T, 3) indexing the
-    frond's block, ``uv`` (n, T, 3, 2), ``bark`` (T,) which faces are bark."""
+    Returns ``positions`` (n, V, 3) and ``uv`` (n, T, 3, 2) per frond, ``triangles``
+    (T, 3) indexing a frond's block (the same for every frond) and ``bark`` (T,), which of
+    those faces are bark."""
     n = len(uids)
     tv, tt = block_size(p, layout)
     blocks = [_one_twig(nodes, uids, frame, size, p, layout, v_node, card)
@@ -102,12 +103,10 @@ def build(nodes: Nodes, uids: np.ndarray, frames: list, size: np.ndarray,
 
 
 def _one_twig(nodes, uids, frame, size, p, layout, v_node, card):
+    """One card's twig for every frond: (positions (n, V, 3), triangles (T, 3), uv)."""
     right, ortho, axis = frame
-    n = len(uids)
     length = size[:, 2:3]
     base = nodes.position[uids]
-    host = nodes.parent[uids]
-    radius = np.minimum(p.twig_radius, nodes.dimensions[host, :2].mean(axis=1))[:, None]
 
     def point(t: float) -> np.ndarray:
         return base + axis * (length * t) + DOWN * (length * (p.twig_droop * t * t))
@@ -115,24 +114,40 @@ def _one_twig(nodes, uids, frame, size, p, layout, v_node, card):
     def tangent(t: float) -> np.ndarray:
         return _unit(axis + DOWN * (2.0 * p.twig_droop * t), axis)
 
-    # The tube: rings on the card's (right, ortho), a tip vertex, UVs around and along.
+    host_radius = nodes.dimensions[nodes.parent[uids], :2].mean(axis=1)
+    tube = _tube(point, right, ortho, np.minimum(p.twig_radius, host_radius)[:, None])
+    tube_tris, tube_uv = _tube_faces(p, v_node)
+    leaves, leaf_tris, leaf_uv = _leaves(uids, point, tangent, right, ortho, p, layout, card)
+    positions = np.concatenate([tube, leaves], axis=1)
+    triangles = np.concatenate([tube_tris, leaf_tris]).astype(np.int32)
+    uv = np.concatenate([tube_uv, np.broadcast_to(leaf_uv, (len(uids),) + leaf_uv.shape)],
+                        axis=1)
+    return positions, triangles, uv
+
+
+def _tube(point, right, ortho, radius) -> np.ndarray:
+    """(n, TWIG_VERTS, 3): the rings on the card's (right, ortho), then the tip vertex."""
     cos = [math.cos(2.0 * math.pi * j / SIDES) for j in range(SIDES)]
     sin = [math.sin(2.0 * math.pi * j / SIDES) for j in range(SIDES)]
-    tube = np.empty((n, TWIG_VERTS, 3))
+    tube = np.empty((len(right), TWIG_VERTS, 3))
     for r, (t, taper) in enumerate(zip(RINGS, RING_TAPER)):
         centre = point(t)
         for j in range(SIDES):
             tube[:, r * SIDES + j] = centre + (right * cos[j] + ortho * sin[j]) * (radius * taper)
     tube[:, -1] = point(1.0)
-    tube_tris, tube_uv = _tube_faces(p, v_node)
+    return tube
 
-    # The leaves: one plane per card, its base on the twig.
-    places = _leaf_places(p)
+
+def _leaves(uids, point, tangent, right, ortho, p, layout, card):
+    """The twig's leaf cards, one plane each with its base on the twig: positions
+    (n, leaves x k, 3), their triangles (numbered after the tube's vertices) and UVs."""
+    n = len(uids)
     leaf_v, leaf_t = layout.verts // 2, layout.tri_count // 2
     turn0 = np.floor(twig_hash(uids, 2 * card) * TURNS).astype(np.int64)
     scale = 1.0 - SIZE_SPREAD / 2.0 + SIZE_SPREAD * twig_hash(uids, 2 * card + 1)
     leaf_size = (p.twig_leaf_size * p.leaf_scale) * scale[:, None]
     lean = math.radians(p.twig_leaf_angle)
+    places = _leaf_places(p)
     leaves = np.empty((n, p.twig_leaves, leaf_v, 3))
     for i, t in enumerate(places):
         along = tangent(t)
@@ -145,18 +160,14 @@ def _one_twig(nodes, uids, frame, size, p, layout, v_node, card):
         face = face - leaf_axis * (face * leaf_axis).sum(axis=1, keepdims=True)
         face = _unit(face, side)
         leaf_right = _unit(np.cross(face, leaf_axis), right)
-        half = leaf_size / 2.0
-        leaves[:, i] = (point(t)[:, None, :]
-                        + leaf_right[:, None, :] * (half * layout.side[:leaf_v])[:, :, None]
-                        + leaf_axis[:, None, :] * (leaf_size * layout.up[:leaf_v])[:, :, None])
-    leaf_tris = np.concatenate([layout.tris[:leaf_t] + TWIG_VERTS + i * leaf_v
-                                for i in range(p.twig_leaves)])
-    leaf_uv = np.tile(layout.uv[layout.tris[:leaf_t]], (p.twig_leaves, 1, 1))
-
-    positions = np.concatenate([tube, leaves.reshape(n, -1, 3)], axis=1)
-    triangles = np.concatenate([tube_tris, leaf_tris]).astype(np.int32)
-    uv = np.concatenate([tube_uv, np.broadcast_to(leaf_uv, (n,) + leaf_uv.shape)], axis=1)
-    return positions, triangles, uv
+        across = (leaf_size / 2.0 * layout.side[:leaf_v])[:, :, None]
+        up = (leaf_size * layout.up[:leaf_v])[:, :, None]
+        leaves[:, i] = (point(t)[:, None, :] + leaf_right[:, None, :] * across
+                        + leaf_axis[:, None, :] * up)
+    tris = np.concatenate([layout.tris[:leaf_t] + TWIG_VERTS + i * leaf_v
+                           for i in range(p.twig_leaves)])
+    uv = np.tile(layout.uv[layout.tris[:leaf_t]], (p.twig_leaves, 1, 1))
+    return leaves.reshape(n, -1, 3), tris, uv
 
 
 def _turn_table(i: int) -> np.ndarray:
