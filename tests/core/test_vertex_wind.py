@@ -5,6 +5,7 @@ phase one value per branch, main bend 0 at the ground growing with height."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -153,6 +154,21 @@ def test_docs_describe_every_channel():
     text = DOCS.read_text()
     for channel, name, _ in vertex_wind.COLOR_CHANNELS + vertex_wind.UV_CHANNELS:
         assert f"| {channel} | {name} |" in text, (channel, name)
-    for word in (vertex_wind.COLOR_NAME, vertex_wind.UV_NAME, "COLOR_0", "TEXCOORD_1",
-                 "three.js", "Godot", "Unity", "Unreal"):
+    for name, attribute, (u, v) in vertex_wind.UV_MAPS:
+        row = re.search(rf"^\| `{name}` \| `{attribute}` \|.*$", text, re.M)
+        assert row, name
+        meanings = dict((c, n) for c, n, _ in vertex_wind.COLOR_CHANNELS + vertex_wind.UV_CHANNELS)
+        assert row.group(0).endswith(f"| {u} {meanings[u]} | {v} {meanings[v]} |"), row.group(0)
+    for word in ("three.js", "Godot", "Unity", "Unreal", "CUSTOM0"):
         assert word in text
+
+
+def test_uv_maps_carry_every_channel_once_in_order():
+    """The three UV maps hold the six channels, each once: (U, V), (R, G), (B, A)."""
+    me = grow(2).mesh
+    maps = vertex_wind.uv_map_arrays(me.wind_color, me.wind_uv)
+    assert [m.shape for m in maps] == [(me.vertex_count, 2)] * 3
+    np.testing.assert_array_equal(np.concatenate(maps, axis=1),
+                                  np.concatenate([me.wind_uv, me.wind_color], axis=1))
+    carried = [c for _, _, pair in vertex_wind.UV_MAPS for c in pair]
+    assert carried == ["U", "V", "R", "G", "B", "A"]

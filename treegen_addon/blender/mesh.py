@@ -14,7 +14,7 @@ import numpy as np
 import bpy
 
 from ..core.model import MeshArrays
-from ..core.vertex_wind import COLOR_NAME as WIND_COLOR_NAME, UV_NAME as WIND_UV_NAME
+from ..core.vertex_wind import UV_MAPS as WIND_UV_MAPS, uv_map_arrays
 
 UV_NAME = "UVMap"
 
@@ -162,18 +162,16 @@ def _write_faces(me, part: dict):
 
 
 def _write_wind_data(me, part: dict, triangles: np.ndarray):
-    """The shader-wind channels (core/vertex_wind.py): a point colour attribute, made the
-    active and render colour so the exporters write it (glTF COLOR_0, FBX vertex colours),
-    and a second UV map after the bark's (glTF TEXCOORD_1); the bark UVs stay active."""
+    """The shader-wind channels (core/vertex_wind.py) as three UV maps after the bark's
+    (glTF TEXCOORD_1..3, FBX UV sets 1..3), never a colour attribute, which glTF viewers
+    would multiply into the base colour; the bark's UVMap stays the active map."""
     if part.get("wind_color") is None:
         return
-    colors = me.color_attributes.new(WIND_COLOR_NAME, 'FLOAT_COLOR', 'POINT')
-    colors.data.foreach_set("color", np.ascontiguousarray(part["wind_color"], np.float32).ravel())
-    me.color_attributes.active_color = colors
-    me.color_attributes.render_color_index = me.color_attributes.active_color_index
-    uv = me.attributes.new(WIND_UV_NAME, 'FLOAT2', 'CORNER')
-    corner = np.ascontiguousarray(part["wind_uv"][triangles.ravel()], np.float32)
-    uv.data.foreach_set("vector", corner.ravel())
+    corners = triangles.ravel()
+    for (name, _, _), values in zip(WIND_UV_MAPS, uv_map_arrays(part["wind_color"],
+                                                                part["wind_uv"])):
+        uv = me.attributes.new(name, 'FLOAT2', 'CORNER')
+        uv.data.foreach_set("vector", np.ascontiguousarray(values[corners]).ravel())
     me.uv_layers.active = me.uv_layers[UV_NAME]
     me.uv_layers[UV_NAME].active_render = True
 

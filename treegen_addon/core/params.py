@@ -219,9 +219,10 @@ class TreeGrowthProperties:
     # geometry, bones and wind stay as they are.
     shader_wind: bool = _p(
         False, "Write shader-wind vertex data for engines that sway foliage in the vertex "
-        "shader: a colour attribute TreeWind (edge flutter, branch phase, branch bend, "
-        "ambient occlusion) and a second UV map WindUV (main bend, movement); see "
-        "docs/export.md", section="Mesh & Bones")
+        "shader, as three UV maps after the bark's (no colour attribute, which viewers "
+        "would tint with): WindUV (main bend, movement), WindUV2 (edge flutter, branch "
+        "phase), WindUV3 (branch bend, ambient occlusion); see docs/export.md",
+        section="Mesh & Bones")
     smooth_joints: float = _p(
         0.0, "Blend length at each joint, as a fraction of the shorter bone: vertices that "
         "near a joint are weighted between the two bones, so a swaying branch bends instead "

@@ -2,16 +2,18 @@
 without its skeleton (GPU Gems 3, ch. 16, "Vegetation Procedural Animation and Shading in
 Crysis"; Unity's tree shaders use the same ideas).
 
-The layout is defined once, here (``COLOR_CHANNELS``, ``UV_CHANNELS``), and described in
-docs/export.md, which a test keeps in step with this table. Every value is computed from the
-node arrays the bones are grown from, so the shader wind and the baked skeletal sway agree on
-which parts move and how much:
+The layout is defined once, here (``COLOR_CHANNELS``, ``UV_CHANNELS``, ``UV_MAPS``), and
+described in docs/export.md, which a test keeps in step with this table. Every value is
+computed from the node arrays the bones are grown from, so the shader wind and the baked
+skeletal sway agree on which parts move and how much.
 
-* colour (glTF ``COLOR_0``, FBX vertex colours, Blender colour attribute ``TreeWind``):
-  R edge flutter, G branch phase, B branch bend, A ambient occlusion;
-* second UV map (glTF ``TEXCOORD_1``, Blender UV map ``WindUV``): U main bend, V movement.
-
-All channels lie in [0, 1]. Nothing here changes the mesh itself.
+Six channels, all in [0, 1], travel as three extra UV maps after the bark's: UV maps are
+read as data by every engine we document (three.js ``uv1``..``uv3``, Godot 4 ``UV2`` and
+``CUSTOM0`` from TEXCOORD_2/3, Unity ``UV1``..``UV3``, Unreal ``TexCoord[1..3]``) and
+tinted by none, where a colour attribute (glTF ``COLOR_0``) is multiplied into the base
+colour by glTF viewers. The four "colour" channels (R edge flutter, G branch phase, B branch
+bend, A ambient occlusion; ``mesh.wind_color``) and the two "UV" channels (U main bend, V
+movement; ``mesh.wind_uv``) keep the Crysis names. Nothing here changes the mesh itself.
 """
 
 from __future__ import annotations
@@ -22,9 +24,6 @@ import numpy as np
 
 from .model import BEGIN, FROND, MeshArrays, Nodes
 from .skeleton import chain_order
-
-COLOR_NAME = "TreeWind"
-UV_NAME = "WindUV"
 
 # (channel, name, meaning) - the order is the order of the components.
 COLOR_CHANNELS = (
@@ -47,6 +46,20 @@ UV_CHANNELS = (
      "max_iteration_count: the skeletal sway's amplitude and lag (delay = -movement x "
      "period) at that point, so a shader can follow the baked Wind clip's phase"),
 )
+
+# The UV maps that carry the channels: (Blender UV map, glTF attribute, (u, v) channels).
+# They follow the bark's UVMap (TEXCOORD_0), which stays the active map.
+UV_MAPS = (
+    ("WindUV", "TEXCOORD_1", ("U", "V")),
+    ("WindUV2", "TEXCOORD_2", ("R", "G")),
+    ("WindUV3", "TEXCOORD_3", ("B", "A")),
+)
+
+def uv_map_arrays(wind_color: np.ndarray, wind_uv: np.ndarray) -> list:
+    """Per UV_MAPS entry, its (V, 2) float32 array from the mesh's channels."""
+    return [np.ascontiguousarray(a, np.float32)
+            for a in (wind_uv, wind_color[:, 0:2], wind_color[:, 2:4])]
+
 
 AO_MIN = 0.35
 # Knuth's multiplicative hash constant: consecutive branch indices land far apart in [0, 1).

@@ -1,6 +1,6 @@
 // The `treegen view` page: plays an exported TreeGen tree with three.js - the skeletal
-// `Wind` clip (AnimationMixer) or the shader wind from the vertex data (COLOR_0,
-// TEXCOORD_1; docs/export.md, "Shader wind (vertex data)", whose three.js snippet this is),
+// `Wind` clip (AnimationMixer) or the shader wind from the vertex data (TEXCOORD_1..3;
+// docs/export.md, "Shader wind (vertex data)", whose three.js snippet this is),
 // an orbit camera, a ground, and a switch between the levels of detail Tree_LOD0...
 // With config.check (treegen view --check DIR) it also runs its self-checks and posts them,
 // with a screenshot per case, to /report (tests/cli/test_viewer.py reads them).
@@ -18,20 +18,19 @@ const say = (text, error = false) => {
 const uniforms = { uTime: { value: 0 }, uWind: { value: 0 } };
 
 function patchWind(material, onCompile) {
-  material.vertexColors = false;                  // the data is not a tint
   material.onBeforeCompile = (shader) => {
     shader.uniforms.uTime = uniforms.uTime;       // update uniforms.uTime.value each frame
     shader.uniforms.uWind = uniforms.uWind;       // 0: no shader wind, 1: full
     shader.vertexShader = shader.vertexShader
       .replace('#include <common>', `#include <common>
-        attribute vec4 color; attribute vec2 uv1; uniform float uTime; uniform float uWind;`)
+        attribute vec2 uv1, uv2, uv3; uniform float uTime; uniform float uWind;`)
       .replace('#include <begin_vertex>', `#include <begin_vertex>
         vec3 dir = vec3(0.0, 0.0, -1.0);
-        float phase = 6.2831 * color.g;
+        float phase = 6.2831 * uv2.y;
         vec3 sway = vec3(0.0);
         sway.xz += dir.xz * uv1.x * uv1.x * 0.4 * (0.75 + 0.25 * sin(uTime * 0.6));
-        sway += dir * color.b * 0.15 * sin(uTime * 1.7 + phase);
-        sway += objectNormal * color.r * 0.03 * sin(uTime * 9.0 + phase);
+        sway += dir * uv3.x * 0.15 * sin(uTime * 1.7 + phase);
+        sway += objectNormal * uv2.x * 0.03 * sin(uTime * 9.0 + phase);
         transformed += uWind * sway;`);
     if (onCompile) onCompile(material);
   };
@@ -41,13 +40,13 @@ function patchWind(material, onCompile) {
 
 // The same offset on the CPU (for the checks): vertex i of a geometry at time t.
 function windOffset(geometry, i, t, out) {
-  const { color, uv1, normal } = geometry.attributes;
-  const phase = 6.2831 * color.getY(i);
+  const { uv1, uv2, uv3, normal } = geometry.attributes;
+  const phase = 6.2831 * uv2.getY(i);
   const u = uv1.getX(i);
   out.set(0, 0, 0);
   out.z -= u * u * 0.4 * (0.75 + 0.25 * Math.sin(t * 0.6));
-  out.z -= color.getZ(i) * 0.15 * Math.sin(t * 1.7 + phase);
-  const f = color.getX(i) * 0.03 * Math.sin(t * 9.0 + phase);
+  out.z -= uv3.getX(i) * 0.15 * Math.sin(t * 1.7 + phase);
+  const f = uv2.getX(i) * 0.03 * Math.sin(t * 9.0 + phase);
   out.x += normal.getX(i) * f; out.y += normal.getY(i) * f; out.z += normal.getZ(i) * f;
   return out;
 }
@@ -111,8 +110,8 @@ for (const level of levels) {
   level.label = level.all ? 'all' : `LOD${level.n}${level.impostor ? ' (impostor)' : ''}`;
 }
 
-// Materials: COLOR_0 carries wind data, so no tint; meshes with the data get the shader
-// wind. Leaves keep GLTFLoader's alphaTest (alphaMode MASK) and DoubleSide.
+// Materials: meshes with the wind data (uv1..uv3) get the shader wind; no vertex-colour
+// tint. Leaves keep GLTFLoader's alphaTest (alphaMode MASK) and DoubleSide.
 const patched = new Set();
 const compiled = new Set();
 let windData = false;
@@ -121,12 +120,12 @@ tree.traverse((o) => {
   const g = o.geometry.attributes;
   for (const mat of [].concat(o.material)) {
     mat.vertexColors = false;
-    if (g.color && g.uv1 && !patched.has(mat)) {
+    if (g.uv1 && g.uv2 && g.uv3 && !patched.has(mat)) {
       patchWind(mat, (m) => compiled.add(m.name));
       patched.add(mat);
     }
   }
-  if (g.color && g.uv1) windData = true;
+  if (g.uv1 && g.uv2 && g.uv3) windData = true;
 });
 
 const mixer = new THREE.AnimationMixer(tree);
@@ -370,7 +369,7 @@ async function runChecks() {
       const g = m.geometry;
       for (let i = 0; i < g.attributes.position.count; i++) {
         const y = g.attributes.position.getY(i);
-        const isTip = g.attributes.color.getX(i) > 0.9;
+        const isTip = g.attributes.uv2.getX(i) > 0.9;
         const isBase = y < box.min.y + 0.02 * height;
         if (!isTip && !isBase) continue;
         let most = 0;

@@ -25,10 +25,10 @@ GLTF_WANTED = {
     "export_materials": 'EXPORT', "export_image_format": 'AUTO',
     "export_texcoords": True, "export_normals": True, "export_tangents": True,
     "export_unused_images": False, "export_unused_textures": False,
-    # Shader-wind data (core/vertex_wind.py): the active colour attribute, TreeWind, as
-    # COLOR_0 with alpha (the exporter's MATERIAL mode would put a white COLOR_0 first and the
-    # data in COLOR_1); the second UV map, WindUV, goes out as TEXCOORD_1 by itself.
-    "export_vertex_color": 'ACTIVE', "export_all_vertex_colors": False,
+    # No COLOR_0: viewers multiply it into the base colour. The shader-wind data
+    # (core/vertex_wind.py) travels in the UV maps WindUV..WindUV3 (TEXCOORD_1..3).
+    "export_vertex_color": 'NONE', "export_all_vertex_colors": False,
+    "export_active_vertex_color_when_no_material": False,
     # Skin: one skin for the armature, at most 4 influences (ours are rigid: 1 joint,
     # weight 1.0). The armature object node is dropped when the rig has one root bone, so
     # the skinned mesh node is a scene root (else the validator warns
@@ -64,8 +64,9 @@ GLTF_WANTED = {
 # FBX for game engines (Unity, Unreal): Y up / -Z forward, real-world scale baked in
 # (FBX_SCALE_ALL: unit scale 1 in the file, no 100x on the root), no leaf bones, deform
 # bones only, one baked take per action over the action's frame range (not the scene's),
-# start and end always keyed so the loop closes, textures embedded in the file; vertex
-# colours (the shader-wind data) as they are stored, linear, not converted to sRGB.
+# start and end always keyed so the loop closes, textures embedded in the file; every UV
+# map (the shader-wind data's too, core/vertex_wind.py); vertex colours, if a user adds
+# some, as they are stored, linear.
 FBX_WANTED = {
     "use_selection": False, "use_visible": False, "use_active_collection": False,
     "object_types": {'ARMATURE', 'MESH'},
