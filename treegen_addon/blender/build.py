@@ -13,10 +13,10 @@ import time
 
 import bpy
 
-from ..core import build_tree
+from ..core import build_tree, colliders
 from ..core.wind import rest_space_axes
 from ..core.params import TreeGrowthProperties
-from . import animation, armature, materials, mesh, render_settings
+from . import animation, armature, collision, materials, mesh, render_settings
 from .properties import params_into
 
 PART_KEY = "treegen_part"   # custom property on our mesh objects: "mesh", "lod", "branch"
@@ -116,8 +116,10 @@ def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
     old_parts = {_part_key(p): p for p in tree_parts(arm_ob)}
     old_arm = arm_ob.data
     old_meshes = {key: ob.data for key, ob in old_parts.items()}
+    old_capsules = collision.capsule_objects(arm_ob)
     mats = _current_materials(old_parts.values())
     ledger = Ledger()
+    ledger.undo(collision.detach(old_capsules))
     try:
         new_arm = ledger.add(bpy.data.armatures.new(old_arm.name))
         new_arm.display_type = old_arm.display_type
@@ -131,6 +133,7 @@ def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
         ledger.rollback()
         raise
     _drop_old(arm_ob, old_arm, old_parts, old_meshes, reused)
+    collision.remove_capsules(old_capsules)
     _store(arm_ob, model, started)
     return model
 
@@ -147,7 +150,9 @@ def _write_tree(context, arm_ob, model, mats, *, reuse, ledger) -> set:
     collections = list(arm_ob.users_collection)
     names = model.bones.names
     reused = set()
+    render_names = []
     for name, key, part in _parts(model):
+        render_names.append(name)
         ob = _part_object(arm_ob, name, key, reuse, reused, collections, ledger)
         mesh.fill_mesh_object(ob, part, names)
         for mat in mats:
@@ -155,8 +160,18 @@ def _write_tree(context, arm_ob, model, mats, *, reuse, ledger) -> set:
         mesh.ensure_armature_modifier(ob, arm_ob)
     if model.params.impostor:
         _write_impostor(arm_ob, model, reuse, reused, collections, ledger)
+    _write_capsules(arm_ob, model, render_names[0], ledger)
     _write_wind(context, arm_ob, model, ledger)
     return reused
+
+
+def _write_capsules(arm_ob, model, render_name, ledger):
+    """Collision capsules when asked (blender/collision.py); any old ones are renamed out of
+    the way and removed by regenerate_tree once the build succeeded."""
+    p = model.params
+    found = (colliders.tree_capsules(model, p.collision_radius, p.collision_max)
+             if p.collision else [])
+    collision.write_capsules(arm_ob, found, render_name, ledger)
 
 
 def _part_object(arm_ob, name, key, reuse, reused, collections, ledger):

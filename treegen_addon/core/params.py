@@ -239,6 +239,18 @@ class TreeGrowthProperties:
     impostor_resolution: int = _p(
         256, "Side of each view's square in the impostor atlas", section="Mesh & Bones",
         unit="px", lo=32, hi=2048)
+    # Collision (beyond the chapter): capsules for game physics; the tree stays as it is.
+    collision: bool = _p(
+        False, "Add collision capsules along the bone chains of the trunk and the limbs "
+        "thicker than collision_radius (collection Tree_Collision, each parented to its "
+        "bone; FBX UCP_ meshes, glTF OMI_physics_shape); see docs/export.md",
+        section="Mesh & Bones")
+    collision_radius: float = _p(
+        0.05, "Thinnest branch radius that gets a collision capsule", section="Mesh & Bones",
+        unit="m", lo=0.001, hi=100.0)
+    collision_max: int = _p(
+        8, "Most collision capsules per tree: the thickest are kept, the trunk's base first",
+        section="Mesh & Bones", lo=1, hi=64)
 
     # --- Leaves ------------------------------------------------------------------------
     include_fronds: bool = _p(

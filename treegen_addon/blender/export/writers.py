@@ -16,7 +16,8 @@ from pathlib import Path
 
 import bpy
 
-from ...formats import failures, gltf_json, records
+from ...formats import failures, gltf_json, gltf_physics, records
+from .. import collision
 from ..materials import fbx_opacity_links
 from .options import fbx_options, gltf_options
 from .scene import wind_action
@@ -69,6 +70,9 @@ def write_gltf(path: Path, fmt: str, arm_ob) -> None:
     from ...formats import gltf_clip, gltf_tangents
     keys = animation.read_angle_keys(arm_ob) if not _other_animation(arm_ob) else None
     options = gltf_options(fmt)
+    capsules = collision.capsules_in_tree_space(arm_ob)
+    if capsules:    # render-hidden: kept out as meshes, added as OMI physics shapes below
+        options["use_renderable"] = True
     if keys is not None:
         options["export_animations"] = False
     elif any(b.rotation_mode != 'QUATERNION' for b in arm_ob.pose.bones):
@@ -85,6 +89,8 @@ def write_gltf(path: Path, fmt: str, arm_ob) -> None:
     if len([b for b in arm_ob.data.bones if b.parent is None]) > 1:
         # Several trunks: the exporter keeps the armature node and hangs the meshes on it.
         gltf_json.edit(path, fmt, gltf_json.hoist_skinned_meshes)
+    if capsules:
+        gltf_json.edit(path, fmt, lambda doc: gltf_physics.add_capsules(doc, capsules))
 
 
 def _other_animation(arm_ob) -> bool:
