@@ -20,7 +20,7 @@ SEED = 2
 def collision_files(tmp_path_factory):
     out = tmp_path_factory.mktemp("collision")
     proc = treegen("generate", "--seed", SEED, "--set", "collision=true", "--format",
-                   "glb,fbx", "--out", out, *SMALL)
+                   "glb,fbx,usda", "--out", out, *SMALL)
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -91,3 +91,8 @@ def test_fbx_carries_ucp_capsule_meshes_on_the_capsules(collision_files):
         t = np.clip(((v - c.start) @ ab) / (ab @ ab), 0.0, 1.0)
         d = np.linalg.norm(v - (c.start + t[:, None] * ab), axis=1)
         assert np.abs(d - c.radius).max() < 1e-4, k        # every vertex on the capsule
+
+
+def test_usd_leaves_the_capsules_out(collision_files):
+    text = (collision_files / f"default_{SEED}.usda").read_text()
+    assert "Tree_Mesh" in text and "UCP_" not in text and "Tree_Collision" not in text

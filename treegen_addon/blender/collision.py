@@ -9,6 +9,7 @@ without reading the mesh back."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import bpy
@@ -158,3 +159,24 @@ def capsules_in_tree_space(arm_ob) -> list:
     return [(ob.name, np.array(ob[COLLIDER_KEY]["start"]), np.array(ob[COLLIDER_KEY]["end"]),
              float(ob[COLLIDER_KEY]["radius"])) for ob in capsule_objects(arm_ob)]
 
+
+
+@contextlib.contextmanager
+def out_of_the_scene(arm_ob):
+    """The capsules' collections unlinked from the scene for the duration, so an exporter
+    that goes by the view layer leaves them out (Blender 4.2's USD exporter writes
+    render-hidden objects too)."""
+    links = []
+    for coll in {c for ob in capsule_objects(arm_ob) for c in ob.users_collection}:
+        for parent in [p for p in bpy.data.collections if coll.name in p.children]:
+            links.append((parent, coll))
+        for sc in bpy.data.scenes:
+            if coll.name in sc.collection.children:
+                links.append((sc.collection, coll))
+    for parent, coll in links:
+        parent.children.unlink(coll)
+    try:
+        yield
+    finally:
+        for parent, coll in links:
+            parent.children.link(coll)

@@ -12,7 +12,7 @@ one has ``error`` (one line), ``detail`` and ``log_tail``.
 from __future__ import annotations
 
 # What `treegen generate --format` offers; blender/export/writers.py has a writer for each.
-FORMATS = ("glb", "gltf", "fbx", "blend")
+FORMATS = ("glb", "gltf", "fbx", "blend", "usd", "usda", "usdc")
 HEADER = ("index", "name", "preset", "seed", "params")
 
 

@@ -18,6 +18,9 @@ Formats (``FORMATS``):
 * ``fbx``: ``bpy.ops.export_scene.fbx`` with the settings Unity and Unreal import as a
   skinned, animated mesh, textures embedded.
 * ``blend``: a copy of the scene with ``save_as_mainfile(copy=True)``.
+* ``usd`` / ``usda`` / ``usdc``: ``bpy.ops.wm.usd_export`` - a UsdSkel skeleton, the
+  meshes bound to it, the wind sampled each frame as its SkelAnimation, UsdPreviewSurface
+  materials reading the PNGs write_usd puts in ``textures/`` (see write_usd).
 
 Every file is written under a temporary name in the output folder and renamed over the
 final name (``os.replace``) only when complete, so an interrupted run never leaves a

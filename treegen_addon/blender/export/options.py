@@ -100,3 +100,33 @@ def gltf_options(fmt: str) -> dict:
 
 def fbx_options() -> dict:
     return _supported(bpy.ops.export_scene.fbx, FBX_WANTED)
+
+
+# USD for film, VFX and Omniverse pipelines (Blender's own exporter, 4.2 and 5.0): Z up in
+# metres as in Blender; the armature as a UsdSkel Skeleton with the meshes bound to it
+# (joint indices and weights), the wind as its SkelAnimation sampled every frame; materials
+# as UsdPreviewSurface reading the textures write_usd puts in textures/ beside the file
+# (KEEP / export_textures off: the exporter references them rather than writing its own,
+# which Blender 5.0.1 names differently from the paths it writes into the file). Render
+# visibility decides what goes out, so the render-hidden collision capsules stay out.
+USD_WANTED = {
+    "selected_objects_only": False, "visible_objects_only": False,
+    "export_animation": True, "export_hair": False, "export_uvmaps": True,
+    "rename_uvmaps": True, "export_mesh_colors": False, "export_normals": True,
+    "export_materials": True, "export_subdivision": 'IGNORE', "export_armatures": True,
+    "only_deform_bones": True, "export_shapekeys": False, "use_instancing": False,
+    "evaluation_mode": 'RENDER', "generate_preview_surface": True,
+    "generate_materialx_network": False, "convert_orientation": False,
+    "export_textures": False, "export_textures_mode": 'KEEP', "overwrite_textures": False,
+    "relative_paths": True, "xform_op_mode": 'TRS', "root_prim_path": "/root",
+    "export_custom_properties": False, "author_blender_name": False,
+    "convert_world_material": False, "allow_unicode": False, "export_meshes": True,
+    "export_lights": False, "export_cameras": False, "export_curves": False,
+    "export_points": False, "export_volumes": False, "triangulate_meshes": False,
+    "merge_parent_xform": False, "convert_scene_units": 'METERS', "meters_per_unit": 1.0,
+    "check_existing": False,
+}
+
+
+def usd_options() -> dict:
+    return _supported(bpy.ops.wm.usd_export, USD_WANTED)

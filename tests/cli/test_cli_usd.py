@@ -1,0 +1,216 @@
+"""USD through the command (Blender's own exporter), read back with Pixar's library
+(usd-core, a test dependency): the skeleton's joints are the bones, every vertex of every
+mesh (levels of detail and impostor included) is bound to it, the wind is a SkelAnimation
+that loops and matches Blender's pose at several frames, the materials are
+UsdPreviewSurface reading textures that resolve; the three encodings, and the records."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.helpers.cli import SMALL, blender_child, child_result, env, treegen
+from treegen_addon.core import TreeGrowthProperties
+
+SEED = 4
+TREE = ["--seed", SEED, "--lod", "1", "--set", "impostor=true", "--set",
+        "impostor_resolution=64", *SMALL]
+FRAMES = (0, 7, 19, 30, 48)       # 48: the closing key of the 2 s loop at 24 fps
+
+# Run without bpy: Pixar's USD libraries are not loaded next to Blender's own.
+READ_USD = r'''
+    import json, sys
+    from pxr import Usd, UsdGeom, UsdShade, UsdSkel
+    stage = Usd.Stage.Open(sys.argv[1])
+    (skel_prim,) = [p for p in stage.Traverse() if p.IsA(UsdSkel.Skeleton)]
+    skel = UsdSkel.Skeleton(skel_prim)
+    cache = UsdSkel.Cache()
+    cache.Populate(UsdSkel.Root.Find(skel_prim), Usd.TraverseInstanceProxies())
+    query = cache.GetSkelQuery(skel)
+    anim = query.GetAnimQuery()
+    out = {"up": UsdGeom.GetStageUpAxis(stage), "meters": UsdGeom.GetStageMetersPerUnit(stage),
+           "fps": stage.GetTimeCodesPerSecond(), "joints": list(skel.GetJointsAttr().Get()),
+           "anim_times": [float(t) for t in anim.GetJointTransformTimeSamples()],
+           "meshes": {}, "surfaces": {}, "textures": []}
+    for prim in stage.Traverse():
+        if prim.IsA(UsdGeom.Mesh):
+            binding = UsdSkel.BindingAPI(prim)
+            idx, w = binding.GetJointIndicesPrimvar(), binding.GetJointWeightsPrimvar()
+            points = len(UsdGeom.Mesh(prim).GetPointsAttr().Get())
+            n = idx.GetElementSize()
+            weights = list(w.Get())
+            out["meshes"][prim.GetName()] = {
+                "points": points, "interpolation": idx.GetInterpolation(),
+                "indices": list(idx.Get()), "element": n,
+                "weight_sums": [sum(weights[k * n:(k + 1) * n]) for k in range(points)],
+                "skeleton": [str(t) for t in binding.GetSkeletonRel().GetTargets()]}
+        if prim.IsA(UsdShade.Shader):
+            shader = UsdShade.Shader(prim)
+            if shader.GetIdAttr().Get() == "UsdPreviewSurface":
+                colour = shader.GetInput("diffuseColor")
+                source = colour.GetConnectedSources()[0]
+                out["surfaces"][str(prim.GetPath())] = [
+                    UsdShade.Shader(s.source.GetPrim()).GetIdAttr().Get() for s in source]
+            elif shader.GetIdAttr().Get() == "UsdUVTexture":
+                f = shader.GetInput("file").Get()
+                out["textures"].append([f.path, f.resolvedPath])
+    out["poses"] = {str(t): [[list(r) for r in m]
+                             for m in query.ComputeJointSkelTransforms(Usd.TimeCode(t))]
+                    for t in map(float, sys.argv[2:])}
+    print("TREEGEN_RESULT " + json.dumps(out), flush=True)
+'''
+
+# The same tree in Blender, built the way the exporter's process builds it: the bones'
+# armature-space pose matrices at the frames.
+BLENDER_POSES = r'''
+    import json, sys
+    import bpy
+    from treegen_addon.blender.export import scene
+    from treegen_addon.core import TreeGrowthProperties
+    params = TreeGrowthProperties.from_dict(json.loads(sys.argv[1]))
+    arm_ob, model = scene.build(params)
+    out = {"bones": {b.name: (b.parent.name if b.parent else None) for b in arm_ob.data.bones},
+           "poses": {}}
+    for frame in map(int, sys.argv[2:]):
+        bpy.context.scene.frame_set(frame)
+        out["poses"][str(float(frame))] = {pb.name: [list(r) for r in pb.matrix]
+                                           for pb in arm_ob.pose.bones}
+    print("TREEGEN_RESULT " + json.dumps(out), flush=True)
+    import os
+    os._exit(0)
+'''
+
+
+def read_usd(path, *times) -> dict:
+    import subprocess
+    import sys
+    import textwrap
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(READ_USD), str(path),
+                           *map(str, times)], capture_output=True, text=True, timeout=120,
+                          env=env())
+    return child_result(proc)
+
+
+@pytest.fixture(scope="module")
+def usd_files(tmp_path_factory):
+    out = tmp_path_factory.mktemp("usd")
+    proc = treegen("generate", *TREE, "--format", "usd,usda,usdc", "--out", out,
+                   "--manifest", out / "run" / "manifest.json")
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def blender_poses():
+    params = {"seed": SEED, "lod": 1, "impostor": True, "impostor_resolution": 64,
+              "wind_period": 2.0}
+    return blender_child(BLENDER_POSES, json.dumps(params), *FRAMES)
+
+
+@pytest.mark.parametrize("fmt", ["usd", "usda", "usdc"])
+def test_usd_reads_back_with_its_skeleton_skin_wind_and_materials(usd_files, blender_poses,
+                                                                  fmt):
+    facts = read_usd(usd_files / f"default_{SEED}.{fmt}", *FRAMES)
+    assert facts["up"] == "Z" and facts["meters"] == 1.0 and facts["fps"] == 24.0
+    # joints are the bones, with their hierarchy
+    joints = {path.rsplit("/", 1)[-1]: path for path in facts["joints"]}
+    bones = blender_poses["bones"]
+    assert set(joints) == set(bones) and len(joints) == len(facts["joints"])
+    for name, path in joints.items():
+        parent = path.rsplit("/", 2)[-2] if "/" in path else None
+        assert parent == bones[name], name
+    # every mesh, each vertex bound to a joint with its weights summing to 1
+    assert set(facts["meshes"]) == {"Tree_LOD0", "Tree_LOD1", "Tree_LOD2"}
+    for name, mesh in facts["meshes"].items():
+        assert mesh["interpolation"] == "vertex" and mesh["skeleton"], name
+        assert len(mesh["indices"]) == mesh["points"] * mesh["element"]
+        assert 0 <= min(mesh["indices"]) and max(mesh["indices"]) < len(joints)
+        assert np.allclose(mesh["weight_sums"], 1.0, atol=1e-5), name
+    # the wind: a sample per frame over the loop, the last equal to the first, and the
+    # poses Blender's within float32 noise
+    assert facts["anim_times"] == [float(f) for f in range(FRAMES[-1] + 1)]
+    first, last = (np.array(facts["poses"][str(float(f))]) for f in (FRAMES[0], FRAMES[-1]))
+    assert np.abs(first - last).max() < 1e-6
+    order = list(joints)
+    moved = 0.0
+    for frame in FRAMES:
+        usd = np.array(facts["poses"][str(float(frame))])
+        blender = np.array([blender_poses["poses"][str(float(frame))][b] for b in order])
+        assert np.abs(usd - np.transpose(blender, (0, 2, 1))).max() < 2e-5, frame
+        moved = max(moved, float(np.abs(usd - first).max()))
+    assert moved > 0.01                                     # and the wind does move them
+    # materials: UsdPreviewSurface with its colour from a texture file that exists
+    assert len(facts["surfaces"]) >= 3                      # bark, leaves, impostor
+    assert all(ids == ["UsdUVTexture"] for ids in facts["surfaces"].values())
+    assert facts["textures"]
+    for path, resolved in facts["textures"]:
+        assert resolved and path.lstrip("./").startswith("textures/"), path
+        with open(resolved, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n", path
+
+
+def test_usd_files_are_recorded_skipped_and_guarded_like_the_others(usd_files):
+    manifest = json.loads((usd_files / "run" / "manifest.json").read_text())
+    (tree,) = manifest["trees"]
+    assert sorted(f["format"] for f in tree["files"]) == ["usd", "usda", "usdc"]
+    assert all(f["status"] == "written" for f in tree["files"])
+    for fmt in ("usd", "usda", "usdc"):
+        record = json.loads((usd_files / f".default_{SEED}.{fmt}.treegen.json").read_text())
+        assert record["params"]["seed"] == SEED and record["file"] == f"default_{SEED}.{fmt}"
+    files = lambda: {p.name: p.stat().st_mtime_ns for p in usd_files.iterdir() if p.is_file()}
+    before = files()
+    again = ["generate", *TREE, "--format", "usd,usda,usdc", "--out", usd_files]
+    proc = treegen(*again, "--only-missing", usd_files / "run" / "manifest.json")
+    assert proc.returncode == 0, proc.stderr
+    proc = treegen(*again)                       # same parameters: skipped, not rewritten
+    assert proc.returncode == 0 and "made from the same parameters" in proc.stderr, proc.stderr
+    assert files() == before
+    proc = treegen(*again, "--set", "max_iteration_count=12")
+    assert proc.returncode == 1 and "CONFLICT" in proc.stderr, proc.stderr
+    assert files() == before
+
+
+# Per prim: its type and a digest of every attribute and relationship, time samples
+# included - the stage's content whatever order the file lists sibling prims in.
+USD_CONTENT = r'''
+    import hashlib, json, sys
+    from pxr import Sdf, Usd
+    stage = Usd.Stage.Open(sys.argv[1])
+    out = {}
+    def text(value):   # an asset path as written, not as resolved in this folder
+        return repr(value.path if isinstance(value, Sdf.AssetPath) else value).encode()
+    for prim in stage.Traverse():
+        h = hashlib.sha256()
+        for attr in sorted(prim.GetAttributes(), key=lambda a: a.GetName()):
+            h.update(attr.GetName().encode() + text(attr.Get()))
+            for t in attr.GetTimeSamples():
+                h.update(repr(t).encode() + text(attr.Get(t)))
+        for rel in sorted(prim.GetRelationships(), key=lambda r: r.GetName()):
+            h.update(rel.GetName().encode() + repr(rel.GetTargets()).encode())
+        out[str(prim.GetPath())] = [prim.GetTypeName(), h.hexdigest()]
+    print("TREEGEN_RESULT " + json.dumps(out), flush=True)
+'''
+
+
+def usd_content(path) -> dict:
+    import subprocess
+    import sys
+    import textwrap
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(USD_CONTENT), str(path)],
+                          capture_output=True, text=True, timeout=120, env=env())
+    return child_result(proc)
+
+
+def test_the_same_tree_gives_the_same_usd_content_and_textures(usd_files, tmp_path):
+    """Blender's exporter orders sibling prims (the levels of detail under the SkelRoot) by
+    their objects' memory addresses, so the bytes may list them in another order; what
+    the stage holds is the same, value for value."""
+    proc = treegen("generate", *TREE, "--format", "usda,usdc", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    for name in (f"default_{SEED}.usda", f"default_{SEED}.usdc"):
+        again, first = usd_content(tmp_path / name), usd_content(usd_files / name)
+        assert len(first) > 20 and again == first, name
+    for texture in (usd_files / "textures").iterdir():
+        assert (tmp_path / "textures" / texture.name).read_bytes() == texture.read_bytes()
