@@ -29,6 +29,11 @@ Per sample (one seed = one sample) it measures:
   mid-loop frames: ``scene.frame_set`` (``wind_frame_set``, where the Armature modifier
   runs) plus reading the deformed positions through ``evaluated_get().to_mesh()``
   (``wind_frame_read``); the run checks the positions really differ between the frames;
+* ``core_colliders``: the collision capsules at their default radius and count
+  (``core.colliders.tree_capsules``; off by default, so not part of ``core_total``);
+* ``export_usd``: the same tree as a .usdc by the CLI's USD writer
+  (``treegen_addon.blender.export.write_usd``: Blender's USD exporter, the wind sampled
+  every frame, the textures written beside it), timed with ``export_glb``;
 * ``export_glb``: the .glb with the wind animation, written by the CLI's own writer
   (``treegen_addon.blender.export.write_gltf``, the options ``treegen generate`` uses: Blender's
   exporter without animation, then the clip from ``treegen_addon.formats.gltf_clip``); every seed
@@ -78,10 +83,12 @@ import io
 import json
 import os
 import pstats
+import shutil
 import statistics
 import sys
 import tempfile
 import time
+import types
 from collections import defaultdict
 from pathlib import Path
 
@@ -94,7 +101,7 @@ import numpy as np  # noqa: E402
 
 import treegen_addon  # noqa: E402
 from treegen_addon.blender import build, export, mesh as blender_mesh  # noqa: E402
-from treegen_addon.core import growth, mesh as core_mesh, skeleton, wind  # noqa: E402
+from treegen_addon.core import colliders, growth, mesh as core_mesh, skeleton, wind  # noqa: E402
 from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
 
 perf = time.perf_counter
@@ -205,6 +212,11 @@ def run_core(params: TreeGrowthProperties) -> tuple[dict, dict, dict]:
     t4 = perf()
     t.update(core_grow=t1 - t0, core_skeleton=t2 - t1, core_mesh=t3 - t2, core_wind=t4 - t3,
              core_total=t4 - t0)
+    # The collision capsules (off by default, so not in core_total), at their defaults.
+    t5 = perf()
+    colliders.tree_capsules(types.SimpleNamespace(nodes=nodes, bones=bones, branches=branches),
+                            used.collision_radius, used.collision_max)
+    t["core_colliders"] = perf() - t5
     counts = {"nodes": len(nodes), "branches": len(branches.begin), "bones": len(bones),
               "fronds": int((nodes.type == 4).sum()), "vertices": arrays.vertex_count,
               "triangles": arrays.triangle_count}
@@ -397,7 +409,15 @@ def run_export(arm, directory: str) -> tuple[dict, int]:
         t = perf() - t0
     size = os.path.getsize(path)
     os.remove(path)
-    return {"export_glb": t}, size
+    # The same tree as USD (crate), by the command's USD writer; its textures/ go too.
+    usd = os.path.join(directory, "tree.usdc")
+    with quiet():
+        t0 = perf()
+        export.write_usd(Path(usd), "usdc", arm)
+        t_usd = perf() - t0
+    os.remove(usd)
+    shutil.rmtree(os.path.join(directory, "textures"), ignore_errors=True)
+    return {"export_glb": t, "export_usd": t_usd}, size
 
 
 # --- Blender's floor --------------------------------------------------------------------------
@@ -700,8 +720,8 @@ TABLE_ORDER = [
     "op_action_keys", "op_modifier", "op_other", "op_create_other", "op_after",
     "op_view_layer_update", "op_create_tree", "op_total", "op_total_cpu", "op_warm_total",
     "op_warm_materials",
-    "wind_frame_set", "wind_frame_read", "wind_frame", "export_glb",
-    "floor_mesh", "floor_bones", "floor_vgroups", "floor_weights", "floor_keys", "floor_total",
+    "wind_frame_set", "wind_frame_read", "wind_frame", "export_glb", "export_usd",
+    "core_colliders", "floor_mesh", "floor_bones", "floor_vgroups", "floor_weights", "floor_keys", "floor_total",
     "floor_keys_angle", "floor_total_angle", "floor_vgroups_parts", "floor_total_route",
 ]
 

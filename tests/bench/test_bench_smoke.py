@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[2]
 COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
 STAGES = ("core_grow", "core_skeleton", "core_mesh", "core_wind", "core_total",
           "op_armature", "op_mesh", "op_mesh_weights", "op_mesh_faces", "op_materials",
-          "op_action", "op_total", "wind_frame", "export_glb",
+          "op_action", "op_total", "wind_frame", "export_glb", "export_usd", "core_colliders",
           "floor_mesh", "floor_bones", "floor_weights", "floor_keys", "floor_total")
 SUMMARY_KEYS = ("median", "min", "max", "n")
 
@@ -34,7 +34,7 @@ def test_bench_quick_writes_documented_json(tmp_path):
         s = entry["stages"][stage]
         for key in SUMMARY_KEYS:
             assert s[key] > 0, (stage, key, s)
-        assert s["n"] == 2 or stage == "export_glb"
+        assert s["n"] == 2 or stage in ("export_glb", "export_usd")
         assert s["min"] <= s["median"] <= s["max"]
     assert entry["ratio_over_floor"]["median"] > 0
     assert all(isinstance(t["met"], bool) for t in entry["targets"])

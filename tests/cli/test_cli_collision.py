@@ -19,7 +19,7 @@ SEED = 2
 @pytest.fixture(scope="module")
 def collision_files(tmp_path_factory):
     out = tmp_path_factory.mktemp("collision")
-    proc = treegen("generate", "--seed", SEED, "--set", "collision=true", "--format",
+    proc = treegen("generate", "--seed", SEED, "--collision", "--format",
                    "glb,fbx,usda", "--out", out, *SMALL)
     assert proc.returncode == 0, proc.stderr
     return out

@@ -23,7 +23,8 @@ IMAGE_SUFFIX = "_image"       # parameters holding an image path ("" = generated
 # field. Everything else is reachable with --set FIELD=VALUE.
 FIELD_OPTIONS = {"seed": "--seed", "lod": "--lod", "max_bones": "--max-bones"}
 # Bool parameters with a switch of their own, which sets the opposite of the default.
-SWITCH_OPTIONS = {"wind_enabled": "--no-wind", "shader_wind": "--shader-wind"}
+SWITCH_OPTIONS = {"wind_enabled": "--no-wind", "shader_wind": "--shader-wind",
+                  "collision": "--collision"}
 
 KIND_METAVAR = {"bool": "true|false", "int": "INT", "float": "NUMBER", "vector": "X,Y,Z",
                 "str": "TEXT"}

@@ -74,13 +74,14 @@ def node_bone(model: TreeModel) -> np.ndarray:
 def _straight(points: np.ndarray, tolerance: float) -> bool:
     """Whether every point lies within ``tolerance`` of the line through the first and the
     last."""
-    a, b = points[0], points[-1]
-    d = b - a
-    length = np.linalg.norm(d)
-    if length < 1e-12:
-        return bool(np.all(np.linalg.norm(points - a, axis=1) <= tolerance))
-    off = np.cross(points - a, d / length)
-    return bool(np.all(np.linalg.norm(off, axis=1) <= tolerance))
+    v = points - points[0]
+    d = v[-1]
+    length2 = float(d @ d)
+    if length2 < 1e-24:
+        return bool((np.einsum("ij,ij->i", v, v) <= tolerance * tolerance).all())
+    along = v @ d
+    off2 = np.einsum("ij,ij->i", v, v) - along * along / length2
+    return bool((off2 <= tolerance * tolerance).all())
 
 
 def _runs(chain: np.ndarray, pos: np.ndarray, radius: np.ndarray) -> list:
@@ -114,12 +115,14 @@ def tree_capsules(model: TreeModel, min_radius: float, max_count: int) -> list:
     nodes = model.nodes
     radius = node_radius(model)
     bone_of = node_bone(model)
+    wood = np.flatnonzero(nodes.type != FROND)
+    by_branch = wood[np.argsort(nodes.branch[wood], kind="stable")]   # UID order inside
+    starts = np.searchsorted(nodes.branch[by_branch], np.arange(len(model.branches.begin) + 1))
     found = []
-    for branch in range(len(model.branches.begin)):
-        chain = np.flatnonzero((nodes.branch == branch) & (nodes.type != FROND))
+    # Only branches whose base is thick enough (a branch tapers, so the rest never is).
+    for branch in np.flatnonzero(radius[model.branches.begin] >= min_radius).tolist():
+        chain = by_branch[starts[branch]:starts[branch + 1]]
         thick = radius[chain] >= min_radius
-        if not thick[0]:
-            continue
         stop = int(np.argmin(thick)) if not thick.all() else len(chain)
         chain = chain[:stop]
         for first, last in _runs(chain, nodes.position, radius):

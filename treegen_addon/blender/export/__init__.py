@@ -40,9 +40,10 @@ from .process import exit_now, worker_init
 from .scene import build, ensure_properties, reset_scene, tree_counts
 from .task import captured_output, run_task
 from .writers import (FBX_CREATION_TIME, GLTF_ANIMATION_NAME, WRITERS, temp_path,
-                      write_blend, write_fbx, write_gltf, write_output)
+                      write_blend, write_fbx, write_gltf, write_output, write_usd)
 
 __all__ = ["FBX_WANTED", "GLTF_WANTED", "fbx_options", "gltf_options", "exit_now",
            "worker_init", "build", "ensure_properties", "reset_scene", "tree_counts",
            "captured_output", "run_task", "FBX_CREATION_TIME", "GLTF_ANIMATION_NAME",
-           "WRITERS", "temp_path", "write_blend", "write_fbx", "write_gltf", "write_output"]
+           "WRITERS", "temp_path", "write_blend", "write_fbx", "write_gltf", "write_output",
+           "write_usd"]
