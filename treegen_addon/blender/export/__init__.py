@@ -20,7 +20,7 @@ Formats (``FORMATS``):
 * ``blend``: a copy of the scene with ``save_as_mainfile(copy=True)``.
 * ``usd`` / ``usda`` / ``usdc``: ``bpy.ops.wm.usd_export`` - a UsdSkel skeleton, the
   meshes bound to it, the wind sampled each frame as its SkelAnimation, UsdPreviewSurface
-  materials reading the PNGs write_usd puts in ``textures/`` (see write_usd).
+  materials reading the PNGs write_usd puts in ``textures/`` (see usd.py).
 
 Every file is written under a temporary name in the output folder and renamed over the
 final name (``os.replace``) only when complete, so an interrupted run never leaves a
@@ -40,7 +40,8 @@ from .process import exit_now, worker_init
 from .scene import build, ensure_properties, reset_scene, tree_counts
 from .task import captured_output, run_task
 from .writers import (FBX_CREATION_TIME, GLTF_ANIMATION_NAME, WRITERS, temp_path,
-                      write_blend, write_fbx, write_gltf, write_output, write_usd)
+                      write_blend, write_fbx, write_gltf, write_output)
+from .usd import write_usd
 
 __all__ = ["FBX_WANTED", "GLTF_WANTED", "fbx_options", "gltf_options", "exit_now",
            "worker_init", "build", "ensure_properties", "reset_scene", "tree_counts",

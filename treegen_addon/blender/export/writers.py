@@ -1,4 +1,4 @@
-"""One format of one tree -> a file: Blender's exporters (glTF, FBX, .blend), then the
+"""One format of one tree -> a file: Blender's exporters (glTF, FBX, USD, .blend), then the
 file committed under its final name.
 
 Every file is written under a temporary name in the output folder and renamed over the
@@ -10,18 +10,18 @@ from __future__ import annotations
 import contextlib
 import datetime
 import functools
-import hashlib
 import os
 import time
 from pathlib import Path
 
 import bpy
 
-from ...formats import failures, files, gltf_json, gltf_physics, records
+from ...formats import failures, gltf_json, gltf_physics, records
 from .. import collision
 from ..materials import fbx_opacity_links
-from .options import fbx_options, gltf_options, usd_options
+from .options import fbx_options, gltf_options
 from .scene import wind_action
+from .usd import write_usd
 
 GLTF_ANIMATION_NAME = "Wind"
 # FBX headers carry a creation time; a fixed one makes the bytes repeatable.
@@ -147,59 +147,6 @@ def write_fbx(path: Path, fmt: str, arm_ob) -> None:
           _packed_images_with_file_names(), fbx_opacity_links()):
         result = bpy.ops.export_scene.fbx(filepath=str(path), **fbx_options())
     _check(result, "FBX exporter")
-
-
-USD_TEXTURES = "textures"       # the folder beside a USD file that its materials read
-
-
-@contextlib.contextmanager
-def _usd_textures(folder: Path):
-    """Each packed image written to ``folder``/textures/<name>_<sha256[:8]>.png and its
-    path pointed there for the export (the content in the name: trees that share a texture
-    share the file, different ones never overwrite each other)."""
-    changed = []
-    for image in bpy.data.images:
-        packed = image.packed_file
-        if packed is None:
-            continue
-        data = bytes(packed.data)
-        name = f"{bpy.path.clean_name(image.name)}_{hashlib.sha256(data).hexdigest()[:8]}.png"
-        target = folder / USD_TEXTURES / name
-        if not target.is_file() or target.read_bytes() != data:
-            target.parent.mkdir(exist_ok=True)
-            files.atomic_write(target, data)
-        changed.append((image, image.filepath_raw))
-        image.filepath_raw = str(target)
-    try:
-        yield
-    finally:
-        for image, old in changed:
-            image.filepath_raw = old
-
-
-@contextlib.contextmanager
-def _closing_frame_included(arm_ob):
-    """The scene's range up to the wind action's closing key (the range stops a frame short
-    of it so that playback wraps), so the sampled SkelAnimation ends where it starts."""
-    scene = bpy.context.scene
-    action = wind_action(arm_ob)
-    old = scene.frame_end
-    if action is not None and action.use_frame_range:
-        scene.frame_end = int(round(action.frame_end))
-    try:
-        yield
-    finally:
-        scene.frame_end = old
-
-
-def write_usd(path: Path, fmt: str, arm_ob) -> None:
-    """The tree through Blender's USD exporter (options.USD_WANTED): the wind, axis-angle
-    in Blender, goes out as the exporter samples it, a SkelAnimation key every frame; the
-    collision capsules stay out (USD has no Unreal naming convention to give them)."""
-    with (_closing_frame_included(arm_ob), _usd_textures(path.parent),
-          collision.out_of_the_scene(arm_ob)):
-        result = bpy.ops.wm.usd_export(filepath=str(path), **usd_options())
-    _check(result, "USD exporter")
 
 
 def write_blend(path: Path, fmt: str, arm_ob) -> None:
