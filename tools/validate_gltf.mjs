@@ -59,4 +59,5 @@ for (const file of files) {
   results.push(await validateFile(file));
 }
 process.stdout.write(JSON.stringify({ validator: validator.version(), files: results }, null, 2) + "\n");
-process.exit(results.some((r) => r.errors > 0) ? 1 : 0);
+// exitCode, not exit(): exit() would cut a report longer than the pipe's 64 KiB buffer.
+process.exitCode = results.some((r) => r.errors > 0) ? 1 : 0;
