@@ -172,3 +172,14 @@ def test_uv_maps_carry_every_channel_once_in_order():
                                   np.concatenate([me.wind_uv, me.wind_color], axis=1))
     carried = [c for _, _, pair in vertex_wind.UV_MAPS for c in pair]
     assert carried == ["U", "V", "R", "G", "B", "A"]
+
+
+def test_built_in_species_carry_shader_wind_and_the_chapters_tree_does_not(tmp_path):
+    """On for the presets now that the data tints nothing; the chapter's own tree (the
+    defaults, lab_tree) stays as it was."""
+    from treegen_addon.formats import presets
+    builtins = [p.id for p in presets.list_presets(tmp_path) if p.builtin]
+    assert "lab_tree" in builtins and len(builtins) > 5
+    for preset_id in builtins:
+        assert presets.load_preset(preset_id).shader_wind == (preset_id != "lab_tree"), preset_id
+    assert TreeGrowthProperties().shader_wind is False
