@@ -5,6 +5,7 @@ phase one value per branch, main bend 0 at the ground growing with height."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -153,6 +154,32 @@ def test_docs_describe_every_channel():
     text = DOCS.read_text()
     for channel, name, _ in vertex_wind.COLOR_CHANNELS + vertex_wind.UV_CHANNELS:
         assert f"| {channel} | {name} |" in text, (channel, name)
-    for word in (vertex_wind.COLOR_NAME, vertex_wind.UV_NAME, "COLOR_0", "TEXCOORD_1",
-                 "three.js", "Godot", "Unity", "Unreal"):
+    for name, attribute, (u, v) in vertex_wind.UV_MAPS:
+        row = re.search(rf"^\| `{name}` \| `{attribute}` \|.*$", text, re.M)
+        assert row, name
+        meanings = dict((c, n) for c, n, _ in vertex_wind.COLOR_CHANNELS + vertex_wind.UV_CHANNELS)
+        assert row.group(0).endswith(f"| {u} {meanings[u]} | {v} {meanings[v]} |"), row.group(0)
+    for word in ("three.js", "Godot", "Unity", "Unreal", "CUSTOM0"):
         assert word in text
+
+
+def test_uv_maps_carry_every_channel_once_in_order():
+    """The three UV maps hold the six channels, each once: (U, V), (R, G), (B, A)."""
+    me = grow(2).mesh
+    maps = vertex_wind.uv_map_arrays(me.wind_color, me.wind_uv)
+    assert [m.shape for m in maps] == [(me.vertex_count, 2)] * 3
+    np.testing.assert_array_equal(np.concatenate(maps, axis=1),
+                                  np.concatenate([me.wind_uv, me.wind_color], axis=1))
+    carried = [c for _, _, pair in vertex_wind.UV_MAPS for c in pair]
+    assert carried == ["U", "V", "R", "G", "B", "A"]
+
+
+def test_built_in_species_carry_shader_wind_and_the_chapters_tree_does_not(tmp_path):
+    """On for the presets now that the data tints nothing; the chapter's own tree (the
+    defaults, lab_tree) stays as it was."""
+    from treegen_addon.formats import presets
+    builtins = [p.id for p in presets.list_presets(tmp_path) if p.builtin]
+    assert "lab_tree" in builtins and len(builtins) > 5
+    for preset_id in builtins:
+        assert presets.load_preset(preset_id).shader_wind == (preset_id != "lab_tree"), preset_id
+    assert TreeGrowthProperties().shader_wind is False

@@ -221,9 +221,10 @@ class TreeGrowthProperties:
     # geometry, bones and wind stay as they are.
     shader_wind: bool = _p(
         False, "Write shader-wind vertex data for engines that sway foliage in the vertex "
-        "shader: a colour attribute TreeWind (edge flutter, branch phase, branch bend, "
-        "ambient occlusion) and a second UV map WindUV (main bend, movement); see "
-        "docs/export.md", section="Mesh & Bones")
+        "shader, as three UV maps after the bark's (no colour attribute, which viewers "
+        "would tint with): WindUV (main bend, movement), WindUV2 (edge flutter, branch "
+        "phase), WindUV3 (branch bend, ambient occlusion); see docs/export.md",
+        section="Mesh & Bones")
     smooth_joints: float = _p(
         0.0, "Blend length at each joint, as a fraction of the shorter bone: vertices that "
         "near a joint are weighted between the two bones, so a swaying branch bends instead "
@@ -240,6 +241,18 @@ class TreeGrowthProperties:
     impostor_resolution: int = _p(
         256, "Side of each view's square in the impostor atlas", section="Mesh & Bones",
         unit="px", lo=32, hi=2048)
+    # Collision (beyond the chapter): capsules for game physics; the tree stays as it is.
+    collision: bool = _p(
+        False, "Add collision capsules along the bone chains of the trunk and the limbs "
+        "thicker than collision_radius (collection Tree_Collision, each parented to its "
+        "bone; FBX UCP_ meshes, glTF OMI_physics_shape); see docs/export.md",
+        section="Mesh & Bones")
+    collision_radius: float = _p(
+        0.05, "Thinnest branch radius that gets a collision capsule", section="Mesh & Bones",
+        unit="m", lo=0.001, hi=100.0)
+    collision_max: int = _p(
+        8, "Most collision capsules per tree: the thickest are kept, the trunk's base first",
+        section="Mesh & Bones", lo=1, hi=64)
 
     # --- Leaves ------------------------------------------------------------------------
     include_fronds: bool = _p(

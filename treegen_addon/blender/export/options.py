@@ -25,10 +25,10 @@ GLTF_WANTED = {
     "export_materials": 'EXPORT', "export_image_format": 'AUTO',
     "export_texcoords": True, "export_normals": True, "export_tangents": True,
     "export_unused_images": False, "export_unused_textures": False,
-    # Shader-wind data (core/vertex_wind.py): the active colour attribute, TreeWind, as
-    # COLOR_0 with alpha (the exporter's MATERIAL mode would put a white COLOR_0 first and the
-    # data in COLOR_1); the second UV map, WindUV, goes out as TEXCOORD_1 by itself.
-    "export_vertex_color": 'ACTIVE', "export_all_vertex_colors": False,
+    # No COLOR_0: viewers multiply it into the base colour. The shader-wind data
+    # (core/vertex_wind.py) travels in the UV maps WindUV..WindUV3 (TEXCOORD_1..3).
+    "export_vertex_color": 'NONE', "export_all_vertex_colors": False,
+    "export_active_vertex_color_when_no_material": False,
     # Skin: one skin for the armature, at most 4 influences (ours are rigid: 1 joint,
     # weight 1.0). The armature object node is dropped when the rig has one root bone, so
     # the skinned mesh node is a scene root (else the validator warns
@@ -64,8 +64,9 @@ GLTF_WANTED = {
 # FBX for game engines (Unity, Unreal): Y up / -Z forward, real-world scale baked in
 # (FBX_SCALE_ALL: unit scale 1 in the file, no 100x on the root), no leaf bones, deform
 # bones only, one baked take per action over the action's frame range (not the scene's),
-# start and end always keyed so the loop closes, textures embedded in the file; vertex
-# colours (the shader-wind data) as they are stored, linear, not converted to sRGB.
+# start and end always keyed so the loop closes, textures embedded in the file; every UV
+# map (the shader-wind data's too, core/vertex_wind.py); vertex colours, if a user adds
+# some, as they are stored, linear.
 FBX_WANTED = {
     "use_selection": False, "use_visible": False, "use_active_collection": False,
     "object_types": {'ARMATURE', 'MESH'},
@@ -99,3 +100,33 @@ def gltf_options(fmt: str) -> dict:
 
 def fbx_options() -> dict:
     return _supported(bpy.ops.export_scene.fbx, FBX_WANTED)
+
+
+# USD for film, VFX and Omniverse pipelines (Blender's own exporter, 4.2 and 5.0): Z up in
+# metres as in Blender; the armature as a UsdSkel Skeleton with the meshes bound to it
+# (joint indices and weights), the wind as its SkelAnimation sampled every frame; materials
+# as UsdPreviewSurface reading the textures write_usd puts in textures/ beside the file
+# (KEEP / export_textures off: the exporter references them rather than writing its own,
+# which Blender 5.0.1 names differently from the paths it writes into the file). Render
+# visibility decides what goes out, so the render-hidden collision capsules stay out.
+USD_WANTED = {
+    "selected_objects_only": False, "visible_objects_only": False,
+    "export_animation": True, "export_hair": False, "export_uvmaps": True,
+    "rename_uvmaps": True, "export_mesh_colors": False, "export_normals": True,
+    "export_materials": True, "export_subdivision": 'IGNORE', "export_armatures": True,
+    "only_deform_bones": True, "export_shapekeys": False, "use_instancing": False,
+    "evaluation_mode": 'RENDER', "generate_preview_surface": True,
+    "generate_materialx_network": False, "convert_orientation": False,
+    "export_textures": False, "export_textures_mode": 'KEEP', "overwrite_textures": False,
+    "relative_paths": True, "xform_op_mode": 'TRS', "root_prim_path": "/root",
+    "export_custom_properties": False, "author_blender_name": False,
+    "convert_world_material": False, "allow_unicode": False, "export_meshes": True,
+    "export_lights": False, "export_cameras": False, "export_curves": False,
+    "export_points": False, "export_volumes": False, "triangulate_meshes": False,
+    "merge_parent_xform": False, "convert_scene_units": 'METERS', "meters_per_unit": 1.0,
+    "check_existing": False,
+}
+
+
+def usd_options() -> dict:
+    return _supported(bpy.ops.wm.usd_export, USD_WANTED)

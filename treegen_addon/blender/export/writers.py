@@ -1,4 +1,4 @@
-"""One format of one tree -> a file: Blender's exporters (glTF, FBX, .blend), then the
+"""One format of one tree -> a file: Blender's exporters (glTF, FBX, USD, .blend), then the
 file committed under its final name.
 
 Every file is written under a temporary name in the output folder and renamed over the
@@ -16,10 +16,11 @@ from pathlib import Path
 
 import bpy
 
-from ...formats import failures, gltf_json, records
-from .. import clip_tracks
+from ...formats import failures, gltf_json, gltf_physics, records
+from .. import clip_tracks, collision
 from ..materials import fbx_opacity_links
 from .options import fbx_options, gltf_options
+from .usd import write_usd
 
 GLTF_ANIMATION_NAME = "Wind"
 # FBX headers carry a creation time; a fixed one makes the bytes repeatable.
@@ -69,6 +70,9 @@ def write_gltf(path: Path, fmt: str, arm_ob) -> None:
     from ...formats import gltf_clip, gltf_tangents
     clips = clip_tracks.export_clips(arm_ob) if not _other_animation(arm_ob) else None
     options = gltf_options(fmt)
+    capsules = collision.capsules_in_tree_space(arm_ob)
+    if capsules:    # render-hidden: kept out as meshes, added as OMI physics shapes below
+        options["use_renderable"] = True
     if clips is not None:
         options["export_animations"] = False
     elif any(b.rotation_mode != 'QUATERNION' for b in arm_ob.pose.bones):
@@ -84,6 +88,8 @@ def write_gltf(path: Path, fmt: str, arm_ob) -> None:
     if len([b for b in arm_ob.data.bones if b.parent is None]) > 1:
         # Several trunks: the exporter keeps the armature node and hangs the meshes on it.
         gltf_json.edit(path, fmt, gltf_json.hoist_skinned_meshes)
+    if capsules:
+        gltf_json.edit(path, fmt, lambda doc: gltf_physics.add_capsules(doc, capsules))
 
 
 @contextlib.contextmanager
@@ -165,15 +171,17 @@ def _check(result, what: str) -> None:
         raise RuntimeError(f"{what} returned {sorted(result)}")
 
 
-WRITERS = {"glb": write_gltf, "gltf": write_gltf, "fbx": write_fbx, "blend": write_blend}
+WRITERS = {"glb": write_gltf, "gltf": write_gltf, "fbx": write_fbx, "blend": write_blend,
+           "usd": write_usd, "usda": write_usd, "usdc": write_usd}
 
 
 def temp_path(final: Path, fmt: str) -> Path:
     """A temporary name beside ``final`` that the exporter accepts as is: glTF forces its
     own extension; the FBX writer names its texture folder after the file's stem, so the
-    stem stays the final one (``oak_1.tmp123-fbx`` -> ``oak_1.fbm``)."""
+    stem stays the final one (``oak_1.tmp123-fbx`` -> ``oak_1.fbm``); USD picks its
+    encoding by the extension, so it keeps it."""
     tag = f"tmp{os.getpid()}"
-    if fmt in ("glb", "gltf"):
+    if fmt in ("glb", "gltf", "usd", "usda", "usdc"):
         return final.with_name(f".{final.stem}.{tag}{final.suffix}")
     return final.with_name(f"{final.stem}.{tag}-{fmt}")
 
