@@ -80,6 +80,7 @@ def _card_height(m, p, uid):
 
 @pytest.mark.parametrize("droop", (0.0, 0.25, -0.2))
 def test_twig_starts_at_its_frond_as_long_as_its_card_and_sags_by_droop(droop):
+    """(Unless the ground is nearer: then its tip stops just above it.)"""
     changes = {**TWIGGED, "twig_droop": droop}
     p = TreeGrowthProperties(seed=5, **changes)
     m = grow(5, **changes)
@@ -96,7 +97,12 @@ def test_twig_starts_at_its_frond_as_long_as_its_card_and_sags_by_droop(droop):
             tip, mid = tube[-1], tube[3:6].mean(axis=0)
             lift = mid - (base + tip) / 2.0
             length = np.linalg.norm(tip - base + 4.0 * lift)
-            assert length == pytest.approx(_card_height(m, p, uid), rel=1e-4)
+            card = _card_height(m, p, uid)
+            assert length <= card * (1 + 1e-4)
+            if length < card * (1 - 1e-4):       # shortened: its tip stops above the ground
+                assert tip[2] == pytest.approx(0.05 * base[2], abs=1e-4)
+            else:
+                assert length == pytest.approx(card, rel=1e-4)
             np.testing.assert_allclose(lift, [0.0, 0.0, droop * length / 4.0], atol=2e-5)
             checked += 1
     assert checked > 20
@@ -162,9 +168,17 @@ def test_leaf_faces_turn_toward_the_sky():
     assert np.median(ups) > 0.6 and ups.min() > 0.2
 
 
-def test_hanging_twigs_stay_above_the_ground():
-    m = grow(2, **{**TWIGGED, "leaf_orientation": "hanging", "twig_droop": 0.3})
+@pytest.mark.parametrize("orientation,droop", [("hanging", 0.3), ("grown", 2.0),
+                                               ("upward", 1.0)])
+def test_twigs_stop_above_the_ground(orientation, droop):
+    """A twig that would reach below the ground is shortened until its tip stays above
+    it, not flattened on it; leaf corners that still reach lower rest on it."""
+    changes = {**TWIGGED, "leaf_orientation": orientation, "twig_droop": droop}
+    p = TreeGrowthProperties(seed=2, **changes)
+    m = grow(2, **changes)
     assert m.mesh.positions[:, 2].min() >= 0.0
+    tips = [tube[-1] for _, cards in _blocks(m, p) for tube, _ in cards]
+    assert min(t[2] for t in tips) > 0.0
 
 
 def test_twigs_are_deterministic_and_vary_with_the_seed():

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from treegen_addon.formats import presets
-from treegen_addon.core import END, FROND, TreeGrowthProperties, build_tree
+from treegen_addon.core import BEGIN, END, FROND, TreeGrowthProperties, build_tree
 from treegen_addon.core.params import ParameterError
 
 SPECIES = ("lab_tree", "broadleaf", "conifer", "weeping", "shrub", "oak", "maple", "birch",
@@ -25,6 +25,11 @@ SPECIES = ("lab_tree", "broadleaf", "conifer", "weeping", "shrub", "oak", "maple
            "cherry_blossom", "dead_tree", "bush")
 CONIFERS = ("conifer", "spruce", "fir")
 BONE_BUDGET = 400   # a preset above this many bones must set max_bones
+# Triangles: the full-detail mesh (twigs and small leaves for close-ups) at most CLOSE_UP;
+# its first level of detail (cluster cards again, core/lod.py) at most GAME, the budget of a
+# tree in a game scene.
+CLOSE_UP_TRIANGLES = 150_000
+GAME_TRIANGLES = 60_000
 SEEDS = (1, 2, 3)
 SLICES = 20
 _models: dict = {}
@@ -116,7 +121,9 @@ def test_every_builtin_loads_validates_and_builds_within_budget(preset_id):
         assert model.stats["core_seconds"] < 5.0  # ~0.2 s at most; loose for slow machines
         # Game-ready: a bone count an engine takes, or a budget that enforces one.
         assert len(model.bones) <= BONE_BUDGET or 0 < params.max_bones <= BONE_BUDGET
-        assert model.mesh.triangle_count < 60_000
+        assert model.mesh.triangle_count < CLOSE_UP_TRIANGLES
+        distant = build_tree(params.replace(seed=seed, lod=1)).lods[0]
+        assert distant.triangle_count < GAME_TRIANGLES
 
 
 def test_lab_tree_is_the_seed_demo_tree():
@@ -186,9 +193,9 @@ def test_spreading_species_are_as_wide_as_tall(preset_id):
         assert m["widest_at"] > 0.2, m   # a crown on a trunk, not a heap on the ground
 
 
-def test_maple_is_a_rounded_crown_on_a_clear_trunk():
+def test_maple_spreads_a_broad_crown_on_a_clear_trunk():
     for m in shapes("maple"):
-        assert 0.3 < m["w_h"] < 0.7, m
+        assert 0.55 < m["w_h"] < 1.0, m
         assert m["below_half"] < 0.5, m
     assert grown("maple", 1).params.leaf_tint == "autumn"
 
@@ -202,14 +209,18 @@ def test_birch_is_slender_white_and_led_by_its_trunk():
         assert model.params.bark_kind == "birch"
 
 
-def test_pine_carries_its_crown_high_on_a_bare_trunk():
+def test_pine_carries_whorls_of_branches_in_a_cone_above_a_bare_foot():
     for seed in SEEDS:
         model = grown("pine", seed)
         n = model.nodes
         z = n.position[:, 2]
-        fronds = n.type == FROND
-        assert (z[fronds] > 0.5 * z.max()).mean() > 0.9
-        assert model.params.bark_kind == "plated"
+        assert z[n.type == FROND].min() > 0.15 * z.max()          # a bare foot
+        limbs = np.flatnonzero((n.type == BEGIN) & (n.order == 1))
+        _, per_node = np.unique(n.parent[limbs], return_counts=True)
+        assert (per_node >= 3).sum() >= 8                         # whorls up the trunk
+        m = shape(model)
+        assert m["top_width"] < 0.7 * m["width"] and m["widest_at"] < 0.65   # a cone
+        assert model.params.bark_kind == "plated" and model.params.leaf_kind == "pine"
 
 
 def test_palm_is_one_trunk_crowned_with_fronds():

@@ -341,7 +341,7 @@ def _twig_fronds(nodes, uids, vstart, fstart, p, layout, v_coord, positions, tri
     block = twigs.build(nodes, uids, foliage.card_frames(nodes, uids, p), size, p, layout,
                         v_coord[uids])
     verts = block["positions"]
-    foliage.rest_on_ground(verts, p)
+    np.maximum(verts[..., 2], 0.0, out=verts[..., 2])   # no twig or leaf below the ground
     nv, nt = verts.shape[1], len(block["triangles"])
     positions[vstart[uids][:, None] + np.arange(nv)] = verts
     fidx = fstart[uids][:, None] + np.arange(nt)

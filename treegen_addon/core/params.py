@@ -313,7 +313,8 @@ class TreeGrowthProperties:
         section="Twigs", unit="m", lo=0.0, hi=1.0)
     twig_droop: float = _p(
         0.1, "How far a twig's tip sags below its straight line, as a share of its length "
-        "(negative: it curls up)", section="Twigs", lo=-1.0, hi=1.0)
+        "(negative: it curls up); past 1 the twig arches over and hangs",
+        section="Twigs", lo=-2.0, hi=2.0)
 
     # --- Wind --------------------------------------------------------------------------
     wind_enabled: bool = _p(

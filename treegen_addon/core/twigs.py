@@ -5,9 +5,10 @@ node, which reads as a solid lump in a close render. With ``twig_leaves`` > 0, e
 frond's cards (as ``foliage.card_frames`` turns and ``foliage.card_sizes`` sizes them)
 becomes instead:
 
-- a twig: a tapered three-sided tube from the frond node, as long as the card was tall,
-  along the card's axis and sagging by ``twig_droop`` (a parabola: the tip sits
-  droop x length below the straight line), ending in a point;
+- a twig: a tapered three-sided tube from the frond node, as long as the card was tall
+  (or as its tip can reach before the ground), along the card's axis and sagging by
+  ``twig_droop`` (a parabola: the tip sits droop x length below the straight line),
+  ending in a point;
 - ``twig_leaves`` leaf cards along it, from ``twig_leaf_start`` of its length to the tip:
   one plane each (a front and a back copy of the card's outline, cut out or the whole
   quad), ``twig_leaf_size`` tall and as wide (the textures are square), leaning
@@ -43,6 +44,7 @@ TWIG_TRIS = 2 * SIDES * (len(RINGS) - 1) + SIDES
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 TURNS = 64                      # a twig's first leaf turns by one of this many steps
 SIZE_SPREAD = 0.4               # leaf cards scale by 1 - spread/2 .. 1 + spread/2
+GROUND_REACH = 0.95             # a twig's tip stops this share of its height above ground
 SKY = np.array([0.0, 0.0, 1.0])
 LEVEL = np.array([1.0, 1.0, 0.0])
 SIDE_TURN = 0.5                 # how far a leaf's face turns from the sky to its side
@@ -105,8 +107,8 @@ def build(nodes: Nodes, uids: np.ndarray, frames: list, size: np.ndarray,
 def _one_twig(nodes, uids, frame, size, p, layout, v_node, card):
     """One card's twig for every frond: (positions (n, V, 3), triangles (T, 3), uv)."""
     right, ortho, axis = frame
-    length = size[:, 2:3]
     base = nodes.position[uids]
+    length = _above_ground(size[:, 2:3], base[:, 2:3], axis[:, 2:3], p.twig_droop)
 
     def point(t: float) -> np.ndarray:
         return base + axis * (length * t) + DOWN * (length * (p.twig_droop * t * t))
@@ -123,6 +125,16 @@ def _one_twig(nodes, uids, frame, size, p, layout, v_node, card):
     uv = np.concatenate([tube_uv, np.broadcast_to(leaf_uv, (len(uids),) + leaf_uv.shape)],
                         axis=1)
     return positions, triangles, uv
+
+
+def _above_ground(length, height, rise, droop) -> np.ndarray:
+    """Twig lengths (n, 1) shortened so that each twig's tip stays above the ground: the
+    tip is at height + (rise - droop) x length, and a sagging centre line is lowest at an
+    end. (mesh.py then lays what still reaches lower - a leaf's corner - on the ground.)"""
+    fall = droop - rise                          # how far the tip drops per metre of twig
+    room = np.maximum(height, 0.0) * GROUND_REACH
+    limit = np.where(fall > 0.0, room / np.where(fall > 0.0, fall, 1.0), np.inf)
+    return np.minimum(length, limit)
 
 
 def _tube(point, right, ortho, radius) -> np.ndarray:
