@@ -78,12 +78,14 @@ def _crown_luma(scene) -> float:
 
 def test_a_pine_crown_renders_in_cycles_as_bright_as_at_64_bounces(registered):
     """The issue's measurement, small: the pine's upper crown under a sun and a grey world,
-    in a scene as Blender makes it (its camera), Cycles on the CPU. With full leaf cards,
-    as the preset was before its cards were cut out (leaf_card_cutout): cut-out cards
-    leave fewer transparent crossings, and the pine then renders nearly right at 8."""
+    in a scene as Blender makes it (its camera), Cycles on the CPU. With the chapter's big
+    cluster cards, whole (four a frond, no twigs, no cut-out): the preset's cut-out cards
+    on twigs leave far fewer transparent crossings, and it renders nearly right at 8."""
     scene, tree, _ = lookdev.stage("pine", size=96, samples=8)
     tree.treegen.auto_regenerate = False
     tree.treegen.leaf_card_cutout = False
+    tree.treegen.twig_leaves = 0
+    tree.treegen.leaf_cards = 4
     scene.cycles.transparent_max_bounces = DEFAULT_BOUNCES
     assert bpy.ops.object.treegen_regenerate() == {'FINISHED'}
     ours = scene.cycles.transparent_max_bounces
