@@ -186,8 +186,7 @@ def test_twigs_are_deterministic_and_vary_with_the_seed():
     b = fresh(9, **TWIGGED)
     np.testing.assert_array_equal(a.mesh.positions, b.mesh.positions)
     np.testing.assert_array_equal(a.mesh.corner_uv, b.mesh.corner_uv)
-    assert fresh(10, **TWIGGED).mesh.positions.shape != a.mesh.positions.shape or not (
-        np.array_equal(fresh(10, **TWIGGED).mesh.positions, a.mesh.positions))
+    assert not np.array_equal(fresh(10, **TWIGGED).mesh.positions, a.mesh.positions)
 
 
 def test_leaf_uvs_are_the_card_outline():
