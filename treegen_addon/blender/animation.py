@@ -433,6 +433,13 @@ def _curve_array(points, prop: str, count: int) -> np.ndarray:
     return out.reshape(count, 2).astype(np.float64)
 
 
+def _keys(points, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """A curve's keyframe (frame, value) pairs (count, 2) and interpolation codes."""
+    interp = np.empty(count, np.uint8)
+    points.foreach_get("interpolation", interp)
+    return _curve_array(points, "co", count), interp
+
+
 def read_angle_keys(arm_ob):
     """The active action's keys when it is exactly the axis-angle layout
     :func:`write_wind_action` writes (one ``rotation_axis_angle[0]`` curve per bone, pose
@@ -469,9 +476,7 @@ def angle_keys_of(action, arm_ob):
             return None
         points = fcurve.keyframe_points
         count = len(points)
-        co = _curve_array(points, "co", count)
-        interp = np.empty(count, np.uint8)
-        points.foreach_get("interpolation", interp)
+        co, interp = _keys(points, count)
         if frames is None:
             frames, kinds = co[:, 0], set(interp[:-1].tolist()) if count > 1 else set()
             if count < 2 or len(kinds) != 1 or not kinds <= set(modes):
@@ -581,9 +586,7 @@ def scale_keys_of(action, arm_ob):
             return None
         points = fcurve.keyframe_points
         count = len(points)
-        co = _curve_array(points, "co", count)
-        interp = np.empty(count, np.uint8)
-        points.foreach_get("interpolation", interp)
+        co, interp = _keys(points, count)
         if count < 2 or np.any(interp[:-1] != linear):
             return None
         if frames is None:
