@@ -30,7 +30,7 @@ Per sample (one seed = one sample) it measures:
   runs) plus reading the deformed positions through ``evaluated_get().to_mesh()``
   (``wind_frame_read``); the run checks the positions really differ between the frames;
 * ``core_colliders``: the collision capsules at their default radius and count
-  (``core.colliders.tree_capsules``; off by default, so not part of ``core_total``);
+  (``core.geometry.colliders.tree_capsules``; off by default, so not part of ``core_total``);
 * ``export_usd``: the same tree as a .usdc by the CLI's USD writer
   (``treegen_addon.blender.export.write_usd``: Blender's USD exporter, the wind sampled
   every frame, the textures written beside it), timed with ``export_glb``;
@@ -103,8 +103,10 @@ import numpy as np  # noqa: E402
 
 import treegen_addon  # noqa: E402
 from treegen_addon.blender import build, export, mesh as blender_mesh  # noqa: E402
-from treegen_addon.core import colliders, growth, mesh as core_mesh, skeleton, wind  # noqa: E402
-from treegen_addon.core import surroundings  # noqa: E402
+from treegen_addon.core.geometry import colliders, mesh as core_mesh, skeleton
+from treegen_addon.core.growth import virtual_tree as growth
+from treegen_addon.core.motion import wind  # noqa: E402
+from treegen_addon.core.growth import surroundings  # noqa: E402
 from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
 
 perf = time.perf_counter
@@ -121,9 +123,9 @@ SHAPE = dict(LARGE, gravity=15.0, length_ratio_1=0.6, length_ratio_2=0.7,
              split_chance_by_order=0.8, crown_shape="conical", branch_placement="whorl",
              whorl_branches=3, dominant_trunk=True, base_flare=0.5, leaf_cards=2,
              leaf_orientation="upward", two_split_chance=45.0)
-# W-shape with each of its leaf cards a twig of six small cards (core/twigs.py).
+# W-shape with each of its leaf cards a twig of six small cards (core/geometry/twigs.py).
 TWIGS = dict(SHAPE, twig_leaves=6)
-# W-large grown in light and shade (core/surroundings.py, Palubicki et al.'s shadow grid):
+# W-large grown in light and shade (core/growth/surroundings.py, Palubicki et al.'s shadow grid):
 # its core cost per node is held against W-large's, per node grown and per node kept.
 LIGHT = dict(LARGE, light=True)
 WORKLOADS = {

@@ -1,6 +1,6 @@
 """Leaf card overdraw: the share of each leaf card's area that is transparent (drawn, and
 crossed by Cycles' rays, for nothing), per generated leaf kind, for the full quad and for
-the cut-out card (leaf_card_cutout, core/leaf_outline.py), and what a card costs in
+the cut-out card (leaf_card_cutout, core/geometry/leaf_outline.py), and what a card costs in
 vertices and triangles either way (two crossed planes, front and back). Measured on the
 material's texture (512 px, seed 0, kept where alpha >= 160/255), not timed.
 
@@ -24,8 +24,9 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from treegen_addon.core import leaf_outline, textures  # noqa: E402
-from treegen_addon.core.mesh import frond_layout  # noqa: E402
+from treegen_addon.core.geometry import leaf_outline
+from treegen_addon.core import textures  # noqa: E402
+from treegen_addon.core.geometry.mesh import frond_layout  # noqa: E402
 
 
 def measure(out_dir: Path | None = None) -> dict:

@@ -34,9 +34,9 @@ from treegen_addon.blender import animation, build, clip_tracks, export  # noqa:
 from treegen_addon.blender.export import scene as export_scene  # noqa: E402
 from treegen_addon.core import build_tree  # noqa: E402
 from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS  # noqa: E402
-from treegen_addon.core.clips import build_clips  # noqa: E402
+from treegen_addon.core.motion.clips import build_clips  # noqa: E402
 from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
-from treegen_addon.core.wind import rest_space_axes  # noqa: E402
+from treegen_addon.core.motion.wind import rest_space_axes  # noqa: E402
 
 RUNS = 3
 

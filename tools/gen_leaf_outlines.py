@@ -1,4 +1,4 @@
-"""Rewrite the cut-out leaf card table, core/leaf_outline.py's LEAF_OUTLINES, from the
+"""Rewrite the cut-out leaf card table, core/geometry/leaf_outline.py's LEAF_OUTLINES, from the
 generated leaf textures (the material's 512 px image, seed 0, of every leaf kind).
 
     .venv/bin/python tools/gen_leaf_outlines.py
@@ -14,7 +14,8 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from treegen_addon.core import leaf_outline, textures  # noqa: E402
+from treegen_addon.core.geometry import leaf_outline
+from treegen_addon.core import textures  # noqa: E402
 
 
 def table_text() -> str:

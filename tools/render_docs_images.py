@@ -47,7 +47,7 @@ from mathutils import Vector  # noqa: E402
 import treegen_addon  # noqa: E402
 from treegen_addon.formats import presets  # noqa: E402
 from treegen_addon.blender import build, clip_tracks, preview, render_settings  # noqa: E402
-from treegen_addon.core.wind import sway_of  # noqa: E402
+from treegen_addon.core.motion.wind import sway_of  # noqa: E402
 from tools.manual import gallery  # noqa: E402
 
 BACKGROUND = (0.42, 0.42, 0.42)     # linear grey of the world (lights the tree too)

@@ -9,8 +9,8 @@ from mathutils import Quaternion
 
 from treegen_addon.blender import animation
 from treegen_addon.blender.animation import action_fcurves, action_groups, write_wind_action
-from treegen_addon.core import sway_handles, sway_keys
-from treegen_addon.core.sway_keys import loop_frame_range
+from treegen_addon.core.motion import sway_handles, sway_keys
+from treegen_addon.core.motion.sway_keys import loop_frame_range
 
 BONES = ["Trunk", "Branch_1", "Branch_2"]
 FPS = 24.0
@@ -413,7 +413,7 @@ def test_angle_handles_are_the_same_bits_on_every_blender_version():
     import hashlib
     from treegen_addon.core import build_tree
     from treegen_addon.core.params import TreeGrowthProperties
-    from treegen_addon.core.wind import rest_space_axes
+    from treegen_addon.core.motion.wind import rest_space_axes
     model = build_tree(TreeGrowthProperties(max_iteration_count=30, two_split_chance=40.0))
     frames = sway_keys.key_frames(model.wind.times, 24.0, 1)
     q = sway_keys.hemisphere_continuous(model.wind.quaternions)

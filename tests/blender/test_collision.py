@@ -10,7 +10,7 @@ import pytest
 from treegen_addon.blender import build, collision
 from treegen_addon.blender.properties import params_from
 from treegen_addon.core import build_tree
-from treegen_addon.core.colliders import tree_capsules
+from treegen_addon.core.geometry.colliders import tree_capsules
 
 SEED = 3
 

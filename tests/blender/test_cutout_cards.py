@@ -7,7 +7,7 @@ import numpy as np
 
 from treegen_addon.blender import build, export
 from treegen_addon.core import build_tree
-from treegen_addon.core.leaf_outline import LEAF_OUTLINES
+from treegen_addon.core.geometry.leaf_outline import LEAF_OUTLINES
 from treegen_addon.formats import gltf_json, presets
 
 from tests.helpers.gltf import validate_one

@@ -11,7 +11,8 @@ import pytest
 from tests.helpers.gltf import glb_json, validate_one
 from treegen_addon.blender import export
 from treegen_addon.blender import build
-from treegen_addon.core import TreeGrowthProperties, impostor
+from treegen_addon.core import TreeGrowthProperties
+from treegen_addon.core.geometry import impostor
 
 VIEWS, RES = 4, 128
 

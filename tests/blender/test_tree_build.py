@@ -11,7 +11,7 @@ from tests.helpers.blender import data_counts, evaluated_positions, vertex_group
 from treegen_addon.blender import animation, build
 from treegen_addon.core import build_tree
 from treegen_addon.core.model import END, FROND
-from treegen_addon.core.wind import rest_space_axes
+from treegen_addon.core.motion.wind import rest_space_axes
 
 SEED = 11
 

@@ -1,4 +1,4 @@
-"""A tree with twigs (core/twigs.py) as Blender data and as a glb: the mesh is the model's,
+"""A tree with twigs (core/geometry/twigs.py) as Blender data and as a glb: the mesh is the model's,
 the twigs' tubes wear the bark, every twig vertex is weighted to exactly the bones (and
 weights) of its frond's leaves, and the export is clean under the Khronos validator."""
 

@@ -70,7 +70,7 @@ def test_angle_curves_move_the_tree_as_the_quaternion_curves_did(scene):
         set_frame(frame)
         worst = max(worst, float(np.abs(pose_matrices(arm_ob) - expected).max()))
     # Float32 noise: the angle curves' handles reproduce the quaternion curves' motion
-    # between keys (core/sway_handles.py).
+    # between keys (core/motion/sway_handles.py).
     assert worst < 2e-6
     # and the tree really sways in between
     set_frame(first + (last - first) / 3)

@@ -10,7 +10,7 @@ import pytest
 from tests.helpers.cli import SMALL, blender_child, treegen
 from tests.helpers.gltf import Glb, validate
 from treegen_addon.core import TreeGrowthProperties, build_tree
-from treegen_addon.core.colliders import tree_capsules
+from treegen_addon.core.geometry.colliders import tree_capsules
 from treegen_addon.formats import gltf_physics
 
 SEED = 2

@@ -10,7 +10,7 @@ import pytest
 from tests.helpers.cli import SMALL, blender_child, treegen
 from tests.helpers.gltf import Glb, validate
 from treegen_addon.core import TreeGrowthProperties, build_tree
-from treegen_addon.core.vertex_wind import UV_MAPS, uv_map_arrays
+from treegen_addon.core.motion.vertex_wind import UV_MAPS, uv_map_arrays
 
 WIND_ATTRIBUTES = [attribute for _, attribute, _ in UV_MAPS]
 

@@ -11,10 +11,10 @@ import pytest
 from tests.helpers import trees as tg
 from treegen_addon.core import TreeGrowthProperties, build_tree
 from treegen_addon.core.clip_list import export_names, parse_clip_list
-from treegen_addon.core.grow_clip import EPSILON, FRONT_SHARE
+from treegen_addon.core.motion.grow_clip import EPSILON, FRONT_SHARE
 from treegen_addon.core.model import GrowKeys, WindKeys
 from treegen_addon.core.params import ParameterError
-from treegen_addon.core.wind import GUST_SWAYS, gust_envelope
+from treegen_addon.core.motion.wind import GUST_SWAYS, gust_envelope
 
 SMALL = dict(seed=3, max_iteration_count=12)
 ALL = "calm,breeze,storm,grow"

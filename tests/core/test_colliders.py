@@ -1,4 +1,4 @@
-"""Collision capsules (core/colliders.py): each capsule's axis lies inside its branch and its
+"""Collision capsules (core/geometry/colliders.py): each capsule's axis lies inside its branch and its
 radius within the branch's, the capsules cover the trunk from the ground to its first split,
 there are at most collision_max, and only branches thicker than collision_radius get one."""
 
@@ -9,8 +9,8 @@ import pytest
 
 from tests.helpers.trees import grow
 from treegen_addon.core import FROND, TreeGrowthProperties, build_tree
-from treegen_addon.core import colliders
-from treegen_addon.core.colliders import node_bone, node_radius, tree_capsules
+from treegen_addon.core.geometry import colliders
+from treegen_addon.core.geometry.colliders import node_bone, node_radius, tree_capsules
 from treegen_addon.core.param_values import ParameterError
 
 CASES = {"default": {}, "broad": dict(max_iteration_count=28, root_dimensions=(0.55, 0.55, 0.6),

@@ -13,7 +13,7 @@ import pytest
 
 from tests.helpers import trees as tg
 from treegen_addon.core import BEGIN, END, FROND, SEGMENT, TreeGrowthProperties, build_tree
-from treegen_addon.core.growth import TreeTooLargeError
+from treegen_addon.core.growth.virtual_tree import TreeTooLargeError
 
 NO_SPLITS = dict(two_split_chance=0.0, three_split_chance=0.0, four_split_chance=0.0)
 

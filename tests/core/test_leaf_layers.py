@@ -1,12 +1,13 @@
 """leaf_layers: how many leaf cards a ray may cross, the Cycles transparent bounces a crown
-needs (docstring of core/leaf_layers.py)."""
+needs (docstring of core/geometry/leaf_layers.py)."""
 
 import math
 
 import numpy as np
 
 from treegen_addon.core import build_tree
-from treegen_addon.core.leaf_layers import MAX_LAYERS, MISS, leaf_layers, opaque_share
+from treegen_addon.core.geometry.leaf_layers import (MAX_LAYERS, MISS, leaf_layers,
+                                                     opaque_share)
 from treegen_addon.core.model import MeshArrays
 from treegen_addon.core.params import TreeGrowthProperties
 

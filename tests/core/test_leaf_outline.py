@@ -1,4 +1,4 @@
-"""Cut-out leaf cards (core/leaf_outline.py, leaf_card_cutout): the polygon per leaf kind
+"""Cut-out leaf cards (core/geometry/leaf_outline.py, leaf_card_cutout): the polygon per leaf kind
 encloses every pixel the leaf material keeps, is convex with at most 8 corners, agrees with
 the textures it was computed from, and leaves less transparent card area; a cut-out card's
 corners sit where the full quad shows those texels, skinned and weighted as the quad was."""
@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from treegen_addon.core import FROND, TreeGrowthProperties, build_tree, textures
-from treegen_addon.core import leaf_outline
-from treegen_addon.core.leaf_outline import (ALPHA_CUTOFF, LEAF_OUTLINES, MAX_VERTICES, QUAD,
-                                             TEXTURE_SIZE, outline_from_alpha, polygon_area)
+from treegen_addon.core.geometry import leaf_outline
+from treegen_addon.core.geometry.leaf_outline import (ALPHA_CUTOFF, LEAF_OUTLINES,
+                                                      MAX_VERTICES, QUAD, TEXTURE_SIZE,
+                                                      outline_from_alpha, polygon_area)
 
 KINDS = sorted(textures.LEAF_KINDS)
 PIXEL = 1.0 / TEXTURE_SIZE

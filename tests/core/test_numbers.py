@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, strategies as st
 
 from treegen_addon.core import ParameterError, TreeGrowthProperties, build_tree
-from treegen_addon.core.growth import TreeTooLargeError
+from treegen_addon.core.growth.virtual_tree import TreeTooLargeError
 from treegen_addon.core.numbers import json_value, number_text, value_text
 
 

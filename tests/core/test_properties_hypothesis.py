@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from treegen_addon.core import BEGIN, END, FROND, SEGMENT, ParameterError, TreeGrowthProperties
 from treegen_addon.core import build_tree
-from treegen_addon.core.growth import TreeTooLargeError
+from treegen_addon.core.growth.virtual_tree import TreeTooLargeError
 from treegen_addon.core.params import field_infos, field_kind
 
 SETTINGS = dict(deadline=None, max_examples=40, derandomize=True, database=None,

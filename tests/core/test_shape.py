@@ -1,4 +1,4 @@
-"""The growth and mesh rules beyond the chapter (core/shape.py, core/foliage.py), each
+"""The growth and mesh rules beyond the chapter (core/growth/shape.py, core/geometry/foliage.py), each
 recomputed from the node and mesh arrays as docs/algorithm.md "Beyond the chapter" states it.
 That every one of them is a no-op at its default is test_chapter_fingerprint.py's job."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from treegen_addon.core import BEGIN, END, FROND, SEGMENT, TreeGrowthProperties, build_tree
-from treegen_addon.core.mesh import FROND_VERTS
+from treegen_addon.core.geometry.mesh import FROND_VERTS
 
 SEEDS = (1, 2, 3, 4, 5)
 BUSHY = dict(max_iteration_count=18, two_split_chance=45.0, three_split_chance=10.0,
@@ -163,7 +163,7 @@ def test_crown_envelope_budget_rule(shape):
     """An order-1 branch's budget is floor(ratio x E(h) x remaining + 0.5) iterations, E the
     Weber-Penn ratio of its start height h on the crown between the straight trunk's first
     split height and its top."""
-    from treegen_addon.core.shape import SHAPE_RATIOS
+    from treegen_addon.core.growth.shape import SHAPE_RATIOS
     checked = 0
     for seed in SEEDS:
         m = tree(seed, crown_shape=shape, length_ratio_1=0.9, **ENVELOPE)
@@ -197,7 +197,7 @@ def test_conical_crown_is_wide_at_the_bottom():
 
 
 def test_shape_ratios_follow_weber_penn():
-    from treegen_addon.core.shape import SHAPE_RATIOS
+    from treegen_addon.core.growth.shape import SHAPE_RATIOS
     r = SHAPE_RATIOS
     assert r["conical"](1.0) == pytest.approx(1.0) and r["conical"](0.0) == pytest.approx(0.2)
     assert r["spherical"](0.5) == pytest.approx(1.0) and r["spherical"](0.0) == pytest.approx(0.2)

@@ -1,4 +1,4 @@
-"""Smooth joints (core/skin.py): weights sum to 1, at most four influences sorted as glTF
+"""Smooth joints (core/geometry/skin.py): weights sum to 1, at most four influences sorted as glTF
 expects, the blend rule recomputed along branches, leaves weighted as their branch point,
 and rigid skin (the chapter's) when the option is off."""
 

@@ -1,5 +1,5 @@
 """Trees that grow into their surroundings (issue 21): light and shade, obstacles, groves
-and pruning (core/light.py, core/surroundings.py, core/grove.py).
+and pruning (core/growth/light.py, core/growth/surroundings.py, core/grove.py).
 
 The chapter's tree with everything here off is held by test_chapter_fingerprint.py; these
 tests switch the features on and measure what they do, over several seeds."""
@@ -12,7 +12,7 @@ import pytest
 from tests.helpers.surroundings import box, leaf_share, lowest_limb, occupied_cells
 from treegen_addon.core import BEGIN, END, TreeGrowthProperties, build_tree
 from treegen_addon.core.grove import build_grove, grove_places
-from treegen_addon.core.light import MAX_CELLS, ShadeGrid
+from treegen_addon.core.growth.light import MAX_CELLS, ShadeGrid
 from treegen_addon.core.params import ParameterError
 from treegen_addon.formats.presets import load_preset
 

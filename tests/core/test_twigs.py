@@ -1,4 +1,4 @@
-"""Twigs (core/twigs.py): each frond card becomes a thin twig carrying small leaf cards,
+"""Twigs (core/geometry/twigs.py): each frond card becomes a thin twig carrying small leaf cards,
 skinned to the frond's branch with no bone of its own. The geometry is checked against the
 rules of the module's docstring, recomputed here from the mesh and the node arrays."""
 
@@ -9,7 +9,7 @@ import pytest
 
 from tests.helpers.trees import fresh, grow
 from treegen_addon.core import FROND, ParameterError, TreeGrowthProperties
-from treegen_addon.core.mesh import card_layout
+from treegen_addon.core.geometry.mesh import card_layout
 
 TWIGGED = dict(twig_leaves=5, leaf_cards=2, max_iteration_count=16, two_split_chance=30.0,
                min_split_size=0.02, frond_create_chance=60.0, min_frond_create_iteration=6)

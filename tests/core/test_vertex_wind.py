@@ -1,4 +1,4 @@
-"""Shader-wind vertex data (core/vertex_wind.py): every channel in [0, 1], and each rule
+"""Shader-wind vertex data (core/motion/vertex_wind.py): every channel in [0, 1], and each rule
 recomputed from the node arrays - flutter 0 on bark rising with the distance from a card's
 stalk to 1 at its far corners, branch bend 0 at a branch's base rising to 1 at its tip, the
 phase one value per branch, main bend 0 at the ground growing with height."""
@@ -13,7 +13,7 @@ import pytest
 
 from tests.helpers.trees import grow as _grow
 from treegen_addon.core import BEGIN, END, FROND, TreeGrowthProperties, build_tree
-from treegen_addon.core import vertex_wind
+from treegen_addon.core.motion import vertex_wind
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "export.md"
 CASES = {"default": {}, "bushy": dict(max_iteration_count=14, min_split_iteration=1,

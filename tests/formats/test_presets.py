@@ -26,7 +26,7 @@ SPECIES = ("lab_tree", "broadleaf", "conifer", "weeping", "shrub", "oak", "maple
 CONIFERS = ("conifer", "spruce", "fir")
 BONE_BUDGET = 400   # a preset above this many bones must set max_bones
 # Triangles: the full-detail mesh (twigs and small leaves for close-ups) at most CLOSE_UP;
-# its first level of detail (cluster cards again, core/lod.py) at most GAME, the budget of a
+# its first level of detail (cluster cards again, core/geometry/lod.py) at most GAME, the budget of a
 # tree in a game scene.
 CLOSE_UP_TRIANGLES = 150_000
 GAME_TRIANGLES = 60_000

@@ -13,7 +13,7 @@ animated channel per bone carries it. Two layouts (``rotation=``):
 Both key the same seed keys at the same frames, Bezier (looping) or linear. The quaternion
 layout's Bezier handles are Blender's own (auto-clamped, its default smoothing); the angle
 curves get FREE handles placed so that between keys the bone turns as the four quaternion
-curves turned it (``core/sway_handles.py``; Blender computes the quaternion curves'
+curves turned it (``core/motion/sway_handles.py``; Blender computes the quaternion curves'
 handles on one scratch curve, :func:`looping_curve_handles`). Measured on W-large seed 1,
 4,642 bones, every frame and a subframe of the loop: armature-space pose matrices of the two
 layouts differ by at most 3.8e-6, 6.6e-7 in the rotation part - float32 noise, the same as
@@ -62,9 +62,9 @@ import math
 import bpy
 import numpy as np
 
-from ..core.sway_handles import angle_handles
-from ..core.sway_keys import (distinct_rows, hemisphere_continuous, key_frames,
-                              sway_axes_and_angles)
+from ..core.motion.sway_handles import angle_handles
+from ..core.motion.sway_keys import (distinct_rows, hemisphere_continuous, key_frames,
+                                     sway_axes_and_angles)
 
 ROTATION_PATH = 'pose.bones["{}"].rotation_quaternion'
 AXIS_ANGLE_PATH = 'pose.bones["{}"].rotation_axis_angle'
@@ -254,7 +254,7 @@ def _scratch_curve(action):
 
 
 def _angle_handles(frames, quats, axes, angles):
-    """The angle curves' FREE handles (core/sway_handles.py) as flat float32
+    """The angle curves' FREE handles (core/motion/sway_handles.py) as flat float32
     (frame, value) pairs per bone, (left, right). The quaternion layout's curves are w and
     the axis times s (the vector part's length along the axis), whose handles are the axis
     times s's handles. Bones that sway alike (the same angle keys: every bone of one

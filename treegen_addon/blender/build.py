@@ -15,7 +15,8 @@ import bpy
 
 import mathutils
 
-from ..core import build_tree, colliders
+from ..core import build_tree
+from ..core.geometry import colliders
 from ..core.grove import build_grove, is_grove
 from ..core.params import TreeGrowthProperties
 from . import armature, clip_tracks, collision, materials, mesh, render_settings, surroundings

@@ -15,7 +15,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.clip_list import WIND_CLIPS, clip_title, export_names, parse_clip_list
-from ..core.wind import rest_space_axes
+from ..core.motion.wind import rest_space_axes
 from . import animation
 
 WIND_KEY = "treegen_wind"   # custom property on TreeGen's clip actions

@@ -1,4 +1,4 @@
-"""The tree's collision capsules in Blender (core/colliders.py computes them): a
+"""The tree's collision capsules in Blender (core/geometry/colliders.py computes them): a
 ``Tree_Collision`` collection of low-poly capsule meshes, each parented to the bone its run
 starts on, named by Unreal's FBX import convention (``UCP_<render mesh>_NN``), drawn as
 wire and left out of renders.
@@ -16,7 +16,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from ..core.colliders import Capsule
+from ..core.geometry.colliders import Capsule
 
 COLLECTION_NAME = "Tree_Collision"
 COLLIDER_KEY = "treegen_collider"      # on our capsule objects and on their collection

@@ -1,5 +1,5 @@
 """Impostor far LOD, the Blender half: render the full-detail tree (rest pose, alpha) from the
-views core/impostor.py plans, pack the renders into one atlas image, and give the card mesh
+views core/geometry/impostor.py plans, pack the renders into one atlas image, and give the card mesh
 its alpha-clipped material.
 
 Rendering uses a scene of its own (the tree's armature and full-detail mesh linked in, an
@@ -21,7 +21,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from ..core import impostor
+from ..core.geometry import impostor
 from . import materials
 
 SAMPLES = 8

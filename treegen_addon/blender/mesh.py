@@ -14,7 +14,7 @@ import numpy as np
 import bpy
 
 from ..core.model import MeshArrays
-from ..core.vertex_wind import UV_MAPS as WIND_UV_MAPS, uv_map_arrays
+from ..core.motion.vertex_wind import UV_MAPS as WIND_UV_MAPS, uv_map_arrays
 
 UV_NAME = "UVMap"
 
@@ -113,7 +113,7 @@ def _write_weights(ob, vertex_bone: np.ndarray, bone_names: list):
 
 
 def _write_blended_weights(ob, bones: np.ndarray, weights: np.ndarray, bone_names: list):
-    """Smooth joints (core/skin.py): up to four (bone, weight) pairs per vertex, the zero
+    """Smooth joints (core/geometry/skin.py): up to four (bone, weight) pairs per vertex, the zero
     weights left out. Same bmesh route as the rigid weights; only the blended vertices pay
     for a second pass."""
     used = np.unique(bones[weights > 0])
@@ -162,7 +162,7 @@ def _write_faces(me, part: dict):
 
 
 def _write_wind_data(me, part: dict, triangles: np.ndarray):
-    """The shader-wind channels (core/vertex_wind.py) as three UV maps after the bark's
+    """The shader-wind channels (core/motion/vertex_wind.py) as three UV maps after the bark's
     (glTF TEXCOORD_1..3, FBX UV sets 1..3), never a colour attribute, which glTF viewers
     would multiply into the base colour; the bark's UVMap stays the active map."""
     if part.get("wind_color") is None:

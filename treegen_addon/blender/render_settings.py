@@ -1,7 +1,7 @@
 """What a tree asks of the scene's render settings: Cycles' transparent bounces.
 
 A dense crown of alpha-cut leaf cards needs more transparent bounces than Blender's default
-8, or Cycles renders it with black patches (core/leaf_layers.py says why and how many).
+8, or Cycles renders it with black patches (core/geometry/leaf_layers.py says why and how many).
 TreeGen never changes a scene silently: the Add Tree and Regenerate operators raise the
 setting when it is lower than the tree needs and say so in their report (the change is part
 of their undo step), the sidebar shows a tree whose scene is too low with a button that
@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import functools
 
-from ..core import leaf_outline, textures
-from ..core.leaf_layers import leaf_layers, opaque_share
+from ..core import textures
+from ..core.geometry import leaf_outline
+from ..core.geometry.leaf_layers import leaf_layers, opaque_share
 from .materials import LEAF_ALPHA_CUTOFF
 
 # A user's own leaf image is not read back (a 4K image is 64 M floats): its cards count as

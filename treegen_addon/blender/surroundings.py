@@ -1,5 +1,5 @@
 """A tree's surroundings in Blender: the obstacle collection and the grove object picked in
-the sidebar (scene properties), read into the arrays core/surroundings.py takes.
+the sidebar (scene properties), read into the arrays core/growth/surroundings.py takes.
 
 Obstacles: every object of the picked collection (and its child collections) that has
 geometry, evaluated (modifiers applied), as triangles in the tree's (or grove's) space.

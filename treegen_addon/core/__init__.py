@@ -7,7 +7,7 @@ Nothing below this package imports bpy, so it runs and is tested without Blender
 """
 
 from .build import build_tree
-from .growth import TreeTooLargeError
+from .growth.virtual_tree import TreeTooLargeError
 from .model import BEGIN, END, FROND, SEGMENT, TreeModel
 from .params import ParameterError, TreeGrowthProperties
 

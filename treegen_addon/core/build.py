@@ -5,16 +5,16 @@ from __future__ import annotations
 import dataclasses
 import time
 
-from .clips import build_clips
-from .growth import grow
-from .lod import build_lods
-from .mesh import build_mesh
+from .geometry.lod import build_lods
+from .geometry.mesh import build_mesh
+from .geometry.skeleton import build_skeleton
+from .geometry.skin import with_smooth_joints
+from .growth.surroundings import Placed, affects, settle
+from .growth.virtual_tree import grow
 from .model import FROND, TreeModel, WindKeys
+from .motion.clips import build_clips
+from .motion.vertex_wind import with_vertex_wind
 from .params import TreeGrowthProperties
-from .skeleton import build_skeleton
-from .skin import with_smooth_joints
-from .surroundings import Placed, affects, settle
-from .vertex_wind import with_vertex_wind
 
 
 def build_tree(params: TreeGrowthProperties, obstacles=None) -> TreeModel:

@@ -1,13 +1,13 @@
 """The animation clips a tree can carry, and the ``animation_clips`` text that names them.
 
 One declaration for the list: the parameter's check (``param_values``), the builder
-(``core/clips.py``), the Blender writer and the exporters read the names from here. The
+(``core/motion/clips.py``), the Blender writer and the exporters read the names from here. The
 text is comma-separated, in the order the clips are made; the first is the armature's
 active action in Blender."""
 
 from __future__ import annotations
 
-# Wind clips sway the bones (rotation); Grow scales them (core/grow_clip.py).
+# Wind clips sway the bones (rotation); Grow scales them (core/motion/grow_clip.py).
 WIND_CLIPS = ("calm", "breeze", "storm")
 CLIPS = WIND_CLIPS + ("grow",)
 DEFAULT_CLIPS = "breeze"

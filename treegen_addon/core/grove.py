@@ -1,4 +1,4 @@
-"""Groves: several trees grown together in one light grid (core/surroundings.py).
+"""Groves: several trees grown together in one light grid (core/growth/surroundings.py).
 
 The trees stand on a grid of grove_columns x grove_rows places grove_spacing apart, centred
 on the origin and each moved by up to grove_jitter (drawn from the seed), or at the
@@ -13,10 +13,10 @@ import random
 import time
 
 from .build import finish_tree
-from .growth import grow
+from .growth.surroundings import Placed, settle
+from .growth.virtual_tree import grow
 from .param_values import _grove_places
 from .params import TreeGrowthProperties
-from .surroundings import Placed, settle
 
 SEED_LIMIT = 2**31 - 1
 

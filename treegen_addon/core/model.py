@@ -128,7 +128,7 @@ class WindKeys:
 
 @dataclass
 class GrowKeys:
-    """The Grow clip (core/grow_clip.py): per bone, its uniform pose scale over the clip,
+    """The Grow clip (core/motion/grow_clip.py): per bone, its uniform pose scale over the clip,
     relative to its parent's (scale is inherited), from a seedling to the rest pose (the
     last key is exactly 1)."""
 

@@ -28,7 +28,7 @@ SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", 
 OBSTACLE_RESPONSES = ("deflect", "stop")
 
 # The Weber-Penn crown envelopes (Creating and Rendering Realistic Trees, 1995), plus "none"
-# for the chapter's tree; core/shape.py holds their formulas.
+# for the chapter's tree; core/growth/shape.py holds their formulas.
 CROWN_SHAPES = ("none", "conical", "spherical", "hemispherical", "cylindrical",
                 "tapered_cylindrical", "flame", "inverse_conical", "tend_flame")
 BRANCH_PLACEMENTS = ("random", "spiral", "whorl")
@@ -293,7 +293,7 @@ class TreeGrowthProperties:
         "the UVs stay exact. A leaf_image keeps the whole quad",
         section="Leaves")
 
-    # --- Twigs (core/twigs.py) ---------------------------------------------------------
+    # --- Twigs (core/geometry/twigs.py) ---------------------------------------------------------
     twig_leaves: int = _p(
         0, "Small leaf cards along each twig. 0: no twigs, each frond card is the chapter's "
         "big cluster card. Above 0, each card of a frond becomes a thin twig as long as the "
@@ -333,7 +333,7 @@ class TreeGrowthProperties:
         20, "Rotation keys per bone over one loop (first and last are equal)", section="Wind",
         lo=3, hi=1000, seed_name="20 keys (BuildNodeAnimation)")
     # Animation clips (issue 22): named wind clips and a Grow clip beside today's loop,
-    # which is Breeze (wind_strength, wind_period). core/clips.py builds them.
+    # which is Breeze (wind_strength, wind_period). core/motion/clips.py builds them.
     animation_clips: str = _p(
         DEFAULT_CLIPS, "Animation clips the tree gets, comma-separated, from "
         + ", ".join(CLIPS) + ": each its own action (the first active, the others on muted "
@@ -388,7 +388,7 @@ class TreeGrowthProperties:
         "", "RGBA image file for the leaves (empty: a generated leaf cluster)",
         section="Materials", seed_name="SetFrondMaterial")
 
-    # --- Surroundings (beyond the chapter: core/surroundings.py, core/light.py) ------------
+    # --- Surroundings (beyond the chapter: core/growth/surroundings.py, core/growth/light.py) ------------
     light: bool = _p(
         False, "Grow in light and shade: the tree's (and its neighbours') nodes shade a voxel "
         "grid (Palubicki et al. 2009), shaded nodes stop, shaded branches are shed, growth "

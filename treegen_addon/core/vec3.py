@@ -1,4 +1,4 @@
-"""Vector helpers on 3-tuples of floats, for growth (core/growth.py, core/shape.py).
+"""Vector helpers on 3-tuples of floats, for growth (core/growth/virtual_tree.py, core/growth/shape.py).
 
 Plain floats and libm: numpy's transcendental functions differ between numpy builds, so
 growth keeps to ``math`` to give the same tree on every Blender version (see growth.py).

@@ -7,9 +7,9 @@ import random
 
 import bpy
 
-from ..formats import presets
 from ..blender import build, clip_tracks, render_settings
 from ..blender.render_settings import raised_text
+from ..formats import presets
 from ..blender.properties import (parameter_annotations, params_from, params_into,
                                   updates_muted)
 from ..core.params import SECTIONS, field_infos
@@ -318,7 +318,7 @@ class POSE_OT_treegen_prune(bpy.types.Operator):
                 and bool(context.selected_pose_bones))
 
     def execute(self, context):
-        from ..core.surroundings import pruned_uids
+        from ..core.growth.surroundings import pruned_uids
         arm_ob = context.active_object
         settings = arm_ob.treegen
         picked, roots = set(), []

@@ -26,7 +26,7 @@ GLTF_WANTED = {
     "export_texcoords": True, "export_normals": True, "export_tangents": True,
     "export_unused_images": False, "export_unused_textures": False,
     # No COLOR_0: viewers multiply it into the base colour. The shader-wind data
-    # (core/vertex_wind.py) travels in the UV maps WindUV..WindUV3 (TEXCOORD_1..3).
+    # (core/motion/vertex_wind.py) travels in the UV maps WindUV..WindUV3 (TEXCOORD_1..3).
     "export_vertex_color": 'NONE', "export_all_vertex_colors": False,
     "export_active_vertex_color_when_no_material": False,
     # Skin: one skin for the armature, at most 4 influences (ours are rigid: 1 joint,
@@ -65,7 +65,7 @@ GLTF_WANTED = {
 # (FBX_SCALE_ALL: unit scale 1 in the file, no 100x on the root), no leaf bones, deform
 # bones only, one baked take per action over the action's frame range (not the scene's),
 # start and end always keyed so the loop closes, textures embedded in the file; every UV
-# map (the shader-wind data's too, core/vertex_wind.py); vertex colours, if a user adds
+# map (the shader-wind data's too, core/motion/vertex_wind.py); vertex colours, if a user adds
 # some, as they are stored, linear.
 FBX_WANTED = {
     "use_selection": False, "use_visible": False, "use_active_collection": False,

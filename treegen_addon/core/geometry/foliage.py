@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from .model import Nodes
-from .params import TreeGrowthProperties
+from ..model import Nodes
+from ..params import TreeGrowthProperties
 
 FLARE_HEIGHT = 1.0   # metres of trunk over which the base flare fades out
 

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from .model import MeshArrays
+from ..model import MeshArrays
 
 LEAF_MATERIAL = 1
 CELLS = 32               # grid cells along the crown's longest side

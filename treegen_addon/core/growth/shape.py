@@ -1,7 +1,7 @@
 """Growth rules beyond the chapter: droop, branch length budgets, crown envelopes, branch
 placement and a dominant trunk.
 
-``growth.py`` is the chapter; it calls this module at a few named points, each a no-op when
+``virtual_tree.py`` is the chapter; it calls this module at a few named points, each a no-op when
 its parameters are at their defaults, so the chapter's tree stays bit-identical:
 
 * :meth:`Shape.new_branch_budget` - the iteration budget (and so the taper) of a new
@@ -21,8 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from . import vec3
-from .params import TreeGrowthProperties
+from .. import vec3
+from ..params import TreeGrowthProperties
 
 DOWN = (0.0, 0.0, -1.0)
 UP = (0.0, 0.0, 1.0)

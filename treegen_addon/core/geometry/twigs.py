@@ -24,7 +24,7 @@ so it is skinned, swayed and shader-winded exactly as the frond card was. Per tw
 32-bit hash of the frond's UID (not the growth's random stream, which stays untouched)
 turns its first leaf and scales its leaves by 0.8-1.2. Angles come from tables computed
 with ``math``; the arrays only see multiplications, additions, divisions and square roots,
-so the mesh is bit-identical on every numpy build (as core/mesh.py).
+so the mesh is bit-identical on every numpy build (as core/geometry/mesh.py).
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ import math
 
 import numpy as np
 
-from .model import Nodes
-from .params import TreeGrowthProperties
+from ..model import Nodes
+from ..params import TreeGrowthProperties
 
 SIDES = 3                       # a twig's ring: a triangle (it is millimetres thick)
 RINGS = (0.0, 0.5)              # where along a twig its rings sit; the tip closes it at 1
@@ -58,7 +58,7 @@ def enabled(p: TreeGrowthProperties) -> bool:
 
 def block_size(p: TreeGrowthProperties, layout) -> tuple[int, int]:
     """(vertices, triangles) of one twig with its leaves; ``layout`` is the leaf card's
-    (core/mesh.py FrondLayout), of which a twig leaf uses the first plane."""
+    (core/geometry/mesh.py FrondLayout), of which a twig leaf uses the first plane."""
     leaf_v, leaf_t = layout.verts // 2, layout.tri_count // 2
     return TWIG_VERTS + p.twig_leaves * leaf_v, TWIG_TRIS + p.twig_leaves * leaf_t
 

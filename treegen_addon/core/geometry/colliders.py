@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import FROND, TreeModel, nearest_marked_ancestor
+from ..model import FROND, TreeModel, nearest_marked_ancestor
 
 STRAIGHT = 0.25      # a run's nodes may stray this many of its radius from its axis
 TAPER = 0.7          # a run's thinnest node is at least this fraction of its thickest

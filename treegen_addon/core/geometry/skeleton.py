@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import BEGIN, END, FROND, SEGMENT, Nodes, Skeleton, nearest_marked_ancestor
+from ..model import BEGIN, END, FROND, SEGMENT, Nodes, Skeleton, nearest_marked_ancestor
 
 # Blender drops zero-length bones when leaving edit mode; a bone whose branch ends where it
 # starts gets this length along its node's direction instead.
@@ -92,7 +92,7 @@ def build_skeleton(nodes: Nodes, bone_resolution: int,
 
 def _uids(nodes: Nodes, rows: np.ndarray) -> np.ndarray:
     """The UIDs of node rows: the rows themselves, or the full tree's UIDs of nodes that
-    surroundings thinned (core/surroundings.py), so a bone keeps its name."""
+    surroundings thinned (core/growth/surroundings.py), so a bone keeps its name."""
     return rows if nodes.uid is None else nodes.uid[rows]
 
 
@@ -135,3 +135,26 @@ def _rest_matrices(head, tail, right) -> np.ndarray:
     mat[:, :3, 3] = head
     mat[:, 3, 3] = 1.0
     return mat
+
+
+def node_arc(nodes: Nodes) -> tuple[np.ndarray, np.ndarray]:
+    """Per branch node, its distance along its branch from the branch's BEGIN node, and the
+    branch's whole length (per node). Fronds get their parent's values."""
+    n = len(nodes)
+    order = chain_order(nodes)          # by branch, then along it (UIDs grow along a branch)
+    seg = np.zeros(n)
+    inner = order[nodes.type[order] != BEGIN]
+    seg[inner] = np.linalg.norm(nodes.position[inner] - nodes.position[nodes.parent[inner]],
+                                axis=1)
+    run = np.cumsum(seg[order])
+    first = nodes.type[order] == BEGIN
+    base = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
+    arc_sorted = run - run[base]
+    arc = np.zeros(n)
+    arc[order] = arc_sorted
+    length_per_branch = np.zeros(int(nodes.branch.max()) + 1 if n else 0)
+    np.maximum.at(length_per_branch, nodes.branch[order], arc_sorted)
+    length = length_per_branch[nodes.branch]
+    frond = np.flatnonzero(nodes.type == FROND)
+    arc[frond] = arc[nodes.parent[frond]]
+    return arc, length

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
+from ..model import MeshArrays
 from .mesh import Detail, build_mesh
-from .model import MeshArrays
 
 MAX_STEPS = 16
 TARGET_RATIO = 0.5
@@ -20,7 +20,7 @@ TARGET_RATIO = 0.5
 def detail_for(step: int, full_sides: int, root_radius: float) -> Detail:
     """The ``step``-th coarsening: 3/4 of the sides per step (never below 3), rings kept
     every 2^(step/2) segments on branches thinner than half the trunk, fronds every 2^step,
-    and twigs (core/twigs.py) turned back into the cluster cards they replaced."""
+    and twigs (core/geometry/twigs.py) turned back into the cluster cards they replaced."""
     return Detail(
         sides=max(3, int(math.ceil(full_sides * 0.75 ** step))),
         ring_stride=2 ** ((step + 1) // 2),

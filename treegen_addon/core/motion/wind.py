@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Skeleton, WindKeys
-from .params import UP, TreeGrowthProperties
+from ..model import Skeleton, WindKeys
+from ..params import UP, TreeGrowthProperties
 
 OVERSHOOT = 0.25
 # A gusty loop holds this many sways under one surge of its strength envelope, so the crown

@@ -1,12 +1,12 @@
 """The animation clips of a tree, in ``animation_clips`` order: the wind clips
-(core/wind.py: Calm, Breeze, Storm) and the Grow clip (core/grow_clip.py)."""
+(core/motion/wind.py: Calm, Breeze, Storm) and the Grow clip (core/motion/grow_clip.py)."""
 
 from __future__ import annotations
 
-from .clip_list import WIND_CLIPS, parse_clip_list
+from ..clip_list import WIND_CLIPS, parse_clip_list
+from ..model import Nodes, Skeleton
+from ..params import TreeGrowthProperties
 from .grow_clip import build_grow
-from .model import Nodes, Skeleton
-from .params import TreeGrowthProperties
 from .wind import build_wind, sway_of
 
 

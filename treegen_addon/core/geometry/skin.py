@@ -1,7 +1,7 @@
 """Smooth joints: skin weights blended across each joint, so a swaying branch bends instead of
 hinging (beyond the chapter; the chapter's skin is rigid, ``mesh.vertex_bone`` weight 1).
 
-Lengths are measured along a branch (``vertex_wind.node_arc``). At a joint inside a branch
+Lengths are measured along a branch (``skeleton.node_arc``). At a joint inside a branch
 (a bone and the continuation bone after it) the blend is symmetric: over a length L on
 either side the weight goes linearly from the bone before to the bone after, half and half
 at the joint's ring, L = smooth_joints x the shorter of the two bones. Where a branch starts
@@ -16,9 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import FROND, MeshArrays, Nodes, Skeleton
-from .skeleton import _next_bone_or_end
-from .vertex_wind import node_arc
+from ..model import FROND, MeshArrays, Nodes, Skeleton
+from .skeleton import _next_bone_or_end, node_arc
 
 INFLUENCES = 4
 

@@ -20,12 +20,12 @@ import random
 
 import numpy as np
 
-from .model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_ancestor
-from .numbers import number_text
-from .params import TreeGrowthProperties
+from ..model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_ancestor
+from ..numbers import number_text
+from ..params import TreeGrowthProperties
+from ..vec3 import add as _add, cross as _cross, normalize as _normalize, rotate as _rotate
+from ..vec3 import scale as _scale
 from .shape import BranchState, Shape
-from .vec3 import add as _add, cross as _cross, normalize as _normalize, rotate as _rotate
-from .vec3 import scale as _scale
 
 # New branches start this many taper steps thinner than their parent (seed fStepScale):
 # thin enough to be rotated inside the parent without piercing its skin.

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import BEGIN, FROND, MeshArrays, Nodes
-from .skeleton import chain_order
+from ..geometry.skeleton import node_arc
+from ..model import BEGIN, FROND, MeshArrays, Nodes
 
 # (channel, name, meaning) - the order is the order of the components.
 COLOR_CHANNELS = (
@@ -92,29 +92,6 @@ def branch_phase(branch: np.ndarray) -> np.ndarray:
     """[0, 1) per branch index: the top 24 bits of a 32-bit multiplicative hash."""
     h = ((branch.astype(np.uint64) + np.uint64(1)) * _HASH) & np.uint64(0xFFFFFFFF)
     return (h >> np.uint64(8)).astype(np.float64) / float(1 << 24)
-
-
-def node_arc(nodes: Nodes) -> tuple[np.ndarray, np.ndarray]:
-    """Per branch node, its distance along its branch from the branch's BEGIN node, and the
-    branch's whole length (per node). Fronds get their parent's values."""
-    n = len(nodes)
-    order = chain_order(nodes)          # by branch, then along it (UIDs grow along a branch)
-    seg = np.zeros(n)
-    inner = order[nodes.type[order] != BEGIN]
-    seg[inner] = np.linalg.norm(nodes.position[inner] - nodes.position[nodes.parent[inner]],
-                                axis=1)
-    run = np.cumsum(seg[order])
-    first = nodes.type[order] == BEGIN
-    base = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
-    arc_sorted = run - run[base]
-    arc = np.zeros(n)
-    arc[order] = arc_sorted
-    length_per_branch = np.zeros(int(nodes.branch.max()) + 1 if n else 0)
-    np.maximum.at(length_per_branch, nodes.branch[order], arc_sorted)
-    length = length_per_branch[nodes.branch]
-    frond = np.flatnonzero(nodes.type == FROND)
-    arc[frond] = arc[nodes.parent[frond]]
-    return arc, length
 
 
 def node_branch_bend(nodes: Nodes) -> np.ndarray:

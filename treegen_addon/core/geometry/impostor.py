@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import MeshArrays
+from ..model import MeshArrays
 
 MARGIN = 0.02         # of the view's size, around the tree's projected bounds
 ALPHA_OPAQUE = 0.5    # an atlas pixel counts as the tree above this alpha (the MASK cutoff)

@@ -3,7 +3,7 @@ AddBranchFrond, BuildSkinInfo), built with numpy - one array operation per node 
 
 Layout: vertices and triangles are grouped by branch (in BEGIN order); inside a branch come
 the rings and the tip along the branch, then the branch's fronds (their cards or, with
-twig_leaves, their twigs: core/twigs.py). Each vertex is bound with weight 1 to one bone, as
+twig_leaves, their twigs: core/geometry/twigs.py). Each vertex is bound with weight 1 to one bone, as
 the seed's rigid skin.
 """
 
@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import BEGIN, END, FROND, SEGMENT, MeshArrays, Nodes
-from .params import TreeGrowthProperties
+from ..growth.fronds import frond_sizes
+from ..model import BEGIN, END, FROND, SEGMENT, MeshArrays, Nodes
+from ..params import TreeGrowthProperties
 from . import foliage, leaf_outline, twigs
 from .skeleton import chain_order
 
@@ -52,7 +53,7 @@ class FrondLayout:
 
 @functools.lru_cache(maxsize=None)
 def frond_layout(outline: tuple = leaf_outline.QUAD) -> FrondLayout:
-    """The card layout for a counter-clockwise UV outline (see core/leaf_outline.py). The
+    """The card layout for a counter-clockwise UV outline (see core/geometry/leaf_outline.py). The
     front runs clockwise in UV from the outline's first corner, as the seed's quad
     (0,0), (0,1), (1,1), (1,0); the back is the front reversed."""
     ccw = np.asarray(outline, np.float64)
@@ -92,7 +93,7 @@ class Detail:
     ``sides``: ring sides (None: Branch_Resolution - 1). ``ring_stride``: on nodes thinner
     than ``thin_radius`` only every stride-th SEGMENT ring is kept (a branch's BEGIN ring and
     its tip always are). ``frond_stride``: every stride-th frond is kept. ``twigs``: with
-    twig_leaves set, fronds are twigs (core/twigs.py); off, the chapter's cluster cards,
+    twig_leaves set, fronds are twigs (core/geometry/twigs.py); off, the chapter's cluster cards,
     which cover the same space with fewer triangles (what a distant level wants)."""
 
     sides: int | None = None
@@ -298,17 +299,6 @@ def _tips(nodes, ring_parent, uids, vstart, fstart, sides, v_coord, scale_u, pos
                                np.stack([um, vt], -1)], 2)
 
 
-def frond_sizes(nodes: Nodes, uids: np.ndarray, p: TreeGrowthProperties) -> np.ndarray:
-    """(n, 3) half widths fX, fY and height fZ: Frond_Min_Size..Frond_Max_Size by the
-    frond's radii relative to the first root's (fZ by the mean of the two ratios)."""
-    root = nodes.dimensions[0]
-    rx = nodes.dimensions[uids, 0] / root[0]
-    ry = nodes.dimensions[uids, 1] / root[1]
-    lo, hi = np.array(p.frond_min_size), np.array(p.frond_max_size)
-    scale = np.stack([rx, ry, (rx + ry) / 2.0], axis=1)
-    return lo + (hi - lo) * scale
-
-
 def _fronds(nodes, uids, vstart, fstart, p, layout, positions, triangles, corner_uv):
     """Each frond's cards (Leaf Cards of them, card after card): the seed's two crossed
     quads on the card's frame (right, ortho, axis), or their cut-out outlines."""
@@ -333,7 +323,7 @@ def _fronds(nodes, uids, vstart, fstart, p, layout, positions, triangles, corner
 
 def _twig_fronds(nodes, uids, vstart, fstart, p, layout, v_coord, positions, triangles,
                  corner_uv, leaf_face):
-    """Each frond's cards as twigs carrying small leaf cards (core/twigs.py); the twigs'
+    """Each frond's cards as twigs carrying small leaf cards (core/geometry/twigs.py); the twigs'
     own faces are bark (``leaf_face`` False)."""
     if len(uids) == 0:
         return

@@ -5,7 +5,7 @@ This module then lets that *potential* tree grow into its surroundings, year by 
 nodes of all trees of a stand are visited in order of their iteration (a node's parent
 always comes first) and each node, standing where its (possibly bent) parent puts it:
 
-1. reads the light exposure where it stands from the shade grid (core/light.py), which
+1. reads the light exposure where it stands from the shade grid (core/growth/light.py), which
    holds the shadow of every node visited before it, of every tree, and of the obstacles;
 2. turns toward the light: direction + light_phototropism * V + light_sky_weight * sky,
    normalized (Palubicki et al. 2009's default direction + xi V + eta tropism), where V is
@@ -34,10 +34,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import BEGIN, END, FROND, Branches, Nodes, nearest_marked_ancestor
+from ..params import TreeGrowthProperties
+from .fronds import frond_sizes
 from .light import NEIGHBOUR_DIRECTIONS, ShadeGrid
-from .mesh import frond_sizes
-from .model import BEGIN, END, FROND, Branches, Nodes, nearest_marked_ancestor
-from .params import TreeGrowthProperties
 
 
 @dataclass

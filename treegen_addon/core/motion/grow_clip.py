@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import GrowKeys, Nodes, Skeleton
+from ..model import GrowKeys, Nodes, Skeleton
 
 EPSILON = 1e-4
 # The growth front reaches the deepest iteration at this share of the clip; every bone then
