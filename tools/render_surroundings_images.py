@@ -32,12 +32,12 @@ import numpy as np  # noqa: E402
 from mathutils import Vector  # noqa: E402
 
 import treegen_addon  # noqa: E402
-from tests.helpers.surroundings import box  # noqa: E402
 from tools import render_docs_images as docs  # noqa: E402
 from treegen_addon.blender import build, render_settings  # noqa: E402
 from treegen_addon.core import BEGIN  # noqa: E402
 from treegen_addon.core.grove import build_grove  # noqa: E402
 from treegen_addon.formats import presets  # noqa: E402
+from treegen_addon.formats.obstacle_files import box_triangles as box  # noqa: E402
 
 TILE = (420, 420)
 LIFT = 3.5                                          # the pruned spruce's limbs start below

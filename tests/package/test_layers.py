@@ -180,3 +180,12 @@ def _package(tmp_path, files: dict) -> Path:
 ])
 def test_the_walk_finds_each_kind_of_violation(tmp_path, files, problem):
     assert violations(_package(tmp_path, files), "pkg") == [problem]
+
+
+def test_the_tools_do_not_import_the_test_suite():
+    """tools/ (the manual's renders, the outline table) runs without tests/: what a tool and a
+    test share lives in the package (a wall's triangles: formats.obstacle_files.box_triangles)."""
+    found = [f"{imp.module}:{imp.line}: imports {imp.target}"
+             for imp in package_imports.imports(ROOT / "tools", "tools")
+             if imp.target.split(".")[0] == "tests"]
+    assert found == []

@@ -105,3 +105,30 @@ def test_delete_with_no_saved_presets_says_so(scene, user_presets):
     assert bpy.ops.object.treegen_add(seed=3) == {'FINISHED'}
     with pytest.raises(RuntimeError, match="no saved presets"):
         bpy.ops.object.treegen_delete_preset(preset="NONE")
+
+
+def test_the_preset_menu_reads_the_files_once_until_they_change(scene, user_presets,
+                                                                monkeypatch):
+    """The menus ask for their items on every redraw: the preset files are read once and
+    read again only when the user folder's presets change or a preset is saved or deleted."""
+    reads = []
+    list_presets = presets.list_presets
+    monkeypatch.setattr(presets, "list_presets",
+                        lambda **kw: reads.append(kw) or list_presets(**kw))
+
+    def offered():
+        return [item[0] for item in preset_paths.preset_enum_items(None, bpy.context)]
+
+    first = offered()
+    for _ in range(5):
+        assert offered() == first
+    assert len(reads) <= 1                  # at most the first draw read them
+    reads.clear()
+
+    (user_presets / "copied_in.json").write_text(json.dumps({"name": "Copied", "params": {}}))
+    assert "copied_in" in offered() and len(reads) == 1
+    assert bpy.ops.object.treegen_add(seed=3) == {'FINISHED'}
+    assert bpy.ops.object.treegen_save_preset(name="saved_one") == {'FINISHED'}
+    assert "saved_one" in offered()
+    assert bpy.ops.object.treegen_delete_preset(preset="saved_one") == {'FINISHED'}
+    assert "saved_one" not in offered() and "copied_in" in offered()

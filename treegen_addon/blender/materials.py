@@ -64,8 +64,6 @@ import numpy as np
 from ..core import textures
 from ..core.textures import normals
 
-# The textbook's frond alpha-test reference value.
-LEAF_ALPHA_CUTOFF = 160.0 / 255.0
 GENERATED_SIZE = 512
 GENERATED_IMAGE_NAMES = {"bark": "TreeGen_Bark", "leaves": "TreeGen_Leaves"}
 # The texture key whose image keeps the plain name: today's bark and broad leaves.
@@ -398,7 +396,7 @@ def _wire_leaves(mat, tree, image) -> None:
     clip.name = clip.label = "TreeGen Alpha Clip"
     clip.location = (-150, -250)
     clip.operation = "GREATER_THAN"
-    clip.inputs[1].default_value = LEAF_ALPHA_CUTOFF
+    clip.inputs[1].default_value = textures.ALPHA_CUTOFF
     tree.links.new(tex.outputs["Alpha"], clip.inputs[0])
     tree.links.new(clip.outputs["Value"], bsdf.inputs["Alpha"])
     # Fronds are single quads seen from both sides; glTF gets doubleSided from this.

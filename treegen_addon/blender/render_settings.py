@@ -16,7 +16,6 @@ import functools
 from ..core import textures
 from ..core.geometry import leaf_outline
 from ..core.geometry.leaf_layers import leaf_layers, opaque_share
-from .materials import LEAF_ALPHA_CUTOFF
 
 # A user's own leaf image is not read back (a 4K image is 64 M floats): its cards count as
 # this sparse, as the sparsest built-in kind is.
@@ -28,7 +27,7 @@ COVERAGE_SIZE = 128
 def kind_opaque_share(kind: str) -> float:
     """The share of the generated ``kind`` leaf card the material keeps (not transparent)."""
     return opaque_share(textures.leaf_texture(kind, COVERAGE_SIZE, 0)[..., 3],
-                        LEAF_ALPHA_CUTOFF)
+                        textures.ALPHA_CUTOFF)
 
 
 def transparent_bounces_needed(model) -> int:

@@ -37,6 +37,16 @@ class ObstacleFileError(ValueError):
     """An obstacle file that cannot be used."""
 
 
+def box_triangles(lo, hi) -> np.ndarray:
+    """(12, 3, 3) triangles of the axis-aligned box from corner ``lo`` to corner ``hi``
+    (metres, Z up): the wall or roof a tree is grown beside, made without a file."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c = np.array([[x, y, z] for z in (lo[2], hi[2]) for y in (lo[1], hi[1])
+                  for x in (lo[0], hi[0])])
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    return np.array([t for a, b, cc, d in quads for t in ((c[a], c[b], c[cc]), (c[a], c[cc], c[d]))])
+
+
 def read_obstacles(paths) -> np.ndarray:
     """The triangles (T, 3, 3) of every file in ``paths``, in order."""
     parts = [read_obstacle_file(Path(p)) for p in paths]

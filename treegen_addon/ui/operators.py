@@ -15,8 +15,8 @@ from ..blender.properties import (parameter_annotations, params_from, params_int
 from ..core.params import SECTIONS, field_infos
 from . import live
 from .live import USER_ERRORS
-from .preset_paths import (DEFAULTS_ID, load_params, preset_enum_items, user_preset_dir,
-                           user_preset_enum_items)
+from .preset_paths import (DEFAULTS_ID, forget_preset_list, load_params, preset_enum_items,
+                           user_preset_dir, user_preset_enum_items)
 
 
 def draw_parameter_sections(layout, holder, id_prefix):
@@ -277,6 +277,8 @@ class OBJECT_OT_treegen_save_preset(_ActiveTreeOperator, bpy.types.Operator):
         except USER_ERRORS as err:
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
+        finally:
+            forget_preset_list()
         self.report({'INFO'}, f"Saved preset {path}")
         return {'FINISHED'}
 
@@ -301,6 +303,8 @@ class OBJECT_OT_treegen_delete_preset(bpy.types.Operator):
         except USER_ERRORS as err:
             self.report({'ERROR'}, str(err))
             return {'CANCELLED'}
+        finally:
+            forget_preset_list()
         return {'FINISHED'}
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from ..formats import presets
 from ..blender.preset_folder import user_preset_dir
 from ..core import TreeGrowthProperties
@@ -13,14 +15,48 @@ _enum_cache = []
 DEFAULTS_ID = "NONE"
 
 
+# The preset list, read once and kept: the menus ask for their items on every redraw, and
+# reading every preset file each time cost 5 ms a draw. It is read again when the user
+# folder's preset files change (one listing of the folder, no file opened: a preset saved,
+# deleted, edited or copied in from outside changes a name, size or mtime) and after Save
+# Preset or Delete Preset (forget_preset_list: a save within the file system's timestamp
+# tick that kept the size would otherwise go unseen). The built-in presets ship with the
+# extension and do not change while it runs.
+_listing = {"stamp": None, "infos": []}
+
+
+def _folder_stamp(folder: str):
+    try:
+        with os.scandir(folder) as entries:
+            files = sorted((e.name, e.stat().st_mtime_ns, e.stat().st_size) for e in entries
+                           if e.name.endswith(presets.SUFFIX))
+    except OSError:
+        files = None
+    return folder, files
+
+
+def preset_infos() -> list:
+    """The built-in and user presets (``presets.list_presets``), cached as described above."""
+    folder = user_preset_dir()
+    stamp = _folder_stamp(folder)
+    if stamp != _listing["stamp"]:
+        try:
+            infos = presets.list_presets(user_dir=folder)
+        except (OSError, ValueError):
+            infos = []
+        _listing.update(stamp=stamp, infos=infos)
+    return _listing["infos"]
+
+
+def forget_preset_list() -> None:
+    """Read the preset files again at the next menu draw (after a save or a delete)."""
+    _listing["stamp"] = None
+
+
 def _items(cache, include_defaults: bool, include_builtin: bool):
     items = [(DEFAULTS_ID, "Defaults", "The seed chapter's default parameters")] \
         if include_defaults else []
-    try:
-        infos = presets.list_presets(user_dir=user_preset_dir())
-    except (OSError, ValueError):
-        infos = []
-    for info in infos:
+    for info in preset_infos():
         if info.builtin and not include_builtin:
             continue
         kind = "Built-in" if info.builtin else "User"

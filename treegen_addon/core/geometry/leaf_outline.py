@@ -26,7 +26,8 @@ import math
 
 import numpy as np
 
-ALPHA_CUTOFF = 160.0 / 255.0   # the leaf material's cut (blender/materials.py LEAF_ALPHA_CUTOFF)
+from ..textures import ALPHA_CUTOFF
+
 TEXTURE_SIZE = 512             # the material's generated texture (materials.GENERATED_SIZE)
 MARGIN_PX = 2.0
 MAX_VERTICES = 8

@@ -25,11 +25,13 @@ cos, exp) may differ by an ulp between numpy builds; that is invisible in a text
 """
 
 from .bark import BARK_DEPTH, BARK_KINDS, BarkSurface, bark_surface, bark_texture
-from .leaves import LEAF_KINDS, LeafSurface, leaf_cluster_texture, leaf_surface, leaf_texture
+from .leaves import (ALPHA_CUTOFF, LEAF_KINDS, LeafSurface, leaf_cluster_texture, leaf_surface,
+                     leaf_texture)
 from .palette import DEFAULT_LEAF_COLOR, TINTS
 from .raster import MARGIN
 
 __all__ = [
+           "ALPHA_CUTOFF",
            "BARK_DEPTH",
            "BARK_KINDS",
            "BarkSurface",

@@ -42,6 +42,9 @@ from .raster import (MARGIN, _along, _bezier, _Card, _fitted_leaf, _inside_box, 
                      _leaflet, _ovate, _polyline_length, _rotate, _shrink_to_fit)
 
 BASE = (0.5, -0.01)   # just below the bottom edge, so twigs and stalks reach the border
+# The textbook's frond alpha-test reference value: a leaf card's pixel is drawn where its
+# alpha is at or above it (the Leaves material's cut, the cut-out outlines, the overdraw).
+ALPHA_CUTOFF = 160.0 / 255.0
 
 
 def _leaf_layout(rng: np.random.Generator, base: tuple[float, float]) -> list[dict]:
