@@ -46,8 +46,10 @@ test: $(VENV)/.installed $(VENV42)/.installed node_modules/.installed chromium
 test-one: node_modules/.installed
 	$(VENV)/bin/python -m pytest $(PYTEST_ARGS) tests
 
+# The oak (seed 1) in out/demo/; DEMO_ARGS="--preset lab_tree" grows the chapter's own tree.
+DEMO_ARGS ?=
 demo: $(VENV)/.installed node_modules/.installed
-	$(PY) -m treegen_addon.cli.demo
+	$(PY) -m treegen_addon.cli.demo $(DEMO_ARGS)
 
 # The demo tree in the browser: `treegen view` serves the three.js page (three from
 # node_modules) on 127.0.0.1 and prints the URL; Ctrl-C stops it. VIEW_ARGS=--no-browser

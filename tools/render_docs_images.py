@@ -50,7 +50,6 @@ from treegen_addon.blender import build, clip_tracks, preview, render_settings  
 from treegen_addon.core.motion.wind import sway_of  # noqa: E402
 from tools.manual import gallery  # noqa: E402
 
-BACKGROUND = (0.42, 0.42, 0.42)     # linear grey of the world (lights the tree too)
 SIZE = (360, 480)                   # preset pictures, portrait
 STRIP_FRAME_SIZE = (208, 208)       # each frame of the wind strip
 RIG_SIZE = (420, 560)
@@ -58,59 +57,23 @@ WIND_TREE = "broadleaf"
 RIG_TREE = "lab_tree"
 WIND_PHASES = (0.0, 0.25, 0.5, 0.75)
 GROW_PHASES = (0.2, 0.4, 0.6, 0.8, 1.0)         # of the Grow clip (0: a 1 mm seedling)
-LENS_MM = 50.0
-SENSOR_MM = 24.0                    # sensor height (sensor_fit VERTICAL)
-# Degrees the cameras look down: more than half the vertical field of view (13.5 degrees at
-# 50 mm on a 24 mm sensor), so the horizon is above the frame.
-ELEVATION = 15.0
+# The studio (world, sun, lens, margin, the camera's elevation) is blender/preview.py's, which
+# `make demo` shares.
+ELEVATION = preview.STUDIO_ELEVATION
 HIGH_ELEVATION = 45.0               # the second view of each preset, from above
 SHEET_COLUMNS = 6
 GAP_SHADE = 0.25                    # the grey between the tiles of a composite picture
-MARGIN = 0.06                       # fraction of the half frame kept free on each side
 BONE_COLOURS = ((1.0, 0.45, 0.05), (0.1, 0.75, 1.0), (1.0, 0.9, 0.1), (1.0, 0.2, 0.55))
 
 
 # --- scene --------------------------------------------------------------------------------
 
 def fresh_scene(samples: int):
-    """An empty factory scene set up for Cycles CPU, grey world, sun and shadow catcher."""
+    """An empty factory scene set up as the manual's studio (preview.studio_scene)."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.engine = 'CYCLES'
-    cy = scene.cycles
-    cy.device = 'CPU'
-    cy.samples = samples
-    cy.use_adaptive_sampling = True
-    cy.adaptive_threshold = 0.05        # the flat grey background settles at once
-    cy.max_bounces = 4
-    cy.diffuse_bounces = 2
-    cy.glossy_bounces = 1
-    cy.transmission_bounces = 2
-    # transparent_max_bounces stays Blender's; grow() raises it as Add Tree does.
-    cy.use_denoising = preview.denoiser_available()
-    if cy.use_denoising:
-        cy.denoiser = 'OPENIMAGEDENOISE'
-        # The default (accurate prefilter, high quality) costs as much as the 16 samples.
-        for name, value in (("denoising_prefilter", 'FAST'), ("denoising_quality", 'BALANCED')):
-            if hasattr(cy, name):
-                setattr(cy, name, value)
-    scene.render.film_transparent = False
-    scene.render.resolution_percentage = 100
-    scene.render.image_settings.file_format = 'PNG'
+    scene = preview.studio_scene(bpy.context.scene, samples)
     scene.render.image_settings.color_mode = 'RGBA'
-    scene.view_settings.view_transform = 'Standard'
-    scene.view_settings.look = 'None'
     scene.frame_set(scene.frame_start)
-
-    preview.plain_world(scene, BACKGROUND, 1.0, name="Docs")
-    preview.add_sun(scene, energy=3.5, angle_deg=6.0, rotation_deg=(40.0, 0.0, -35.0))
-
-    # A unit square, scaled to the tree by fit_ground.
-    plane = bpy.data.meshes.new("Ground")
-    plane.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
-    ground = bpy.data.objects.new("Ground", plane)
-    ground.is_shadow_catcher = True
-    scene.collection.objects.link(ground)
     return scene
 
 
@@ -129,22 +92,10 @@ def mesh_points(arm_ob) -> np.ndarray:
     return preview.evaluated_points(build.tree_parts(arm_ob))
 
 
-def fit_ground(scene, points: np.ndarray):
-    """Scale the shadow catcher to reach past the top of the frame: its far edge and the
-    horizon leave a faint seam, so both stay out of the picture (see ELEVATION)."""
-    lo, hi = points.min(0), points.max(0)
-    extent = float(max(hi - lo))
-    ground = scene.objects["Ground"]
-    ground.location = (float(lo[0] + hi[0]) / 2.0, float(lo[1] + hi[1]) / 2.0, 0.0)
-    ground.scale = (extent * 200.0, extent * 200.0, 1.0)
-
-
 def place_camera(scene, points: np.ndarray, size, *, azimuth_deg: float, elevation_deg: float):
     """The shadow catcher fitted to the tree, and a camera framing ``points``."""
-    fit_ground(scene, points)
-    return preview.frame_camera(scene, points, size, azimuth_deg=azimuth_deg,
-                                elevation_deg=elevation_deg, margin=MARGIN, lens_mm=LENS_MM,
-                                sensor_mm=SENSOR_MM)
+    return preview.frame_tree(scene, points, size, azimuth_deg=azimuth_deg,
+                              elevation_deg=elevation_deg)
 
 
 def render_to_array(scene, path: Path) -> np.ndarray:
@@ -455,7 +406,7 @@ def render_rig(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
     scene.render.film_transparent = True
     bone_img = render_to_array(scene, tmp / "rig_bones.png")
     alpha = bone_img[..., 3:4] * 0.9
-    ghost = mesh_img * 0.7 + 0.3 * np.array(BACKGROUND) ** (1 / 2.2)
+    ghost = mesh_img * 0.7 + 0.3 * np.array(preview.STUDIO_BACKGROUND) ** (1 / 2.2)
     composite = ghost * (1.0 - alpha) + bone_img[..., :3] * alpha
     target = out / "rig.png"
     write_png(target, composite)

@@ -1,5 +1,7 @@
 """A headless Cycles preview of a tree: evaluated bounds, a camera that frames them, a sun
-and a plain world. Used by ``make demo`` (preview.png) and the manual's pictures."""
+and a plain world, and the manual's studio that puts them together (``studio_scene``,
+``frame_tree``). Used by ``make demo`` (preview.png) and the manual's pictures
+(tools/render_docs_images.py), so the demo's picture is lit and framed as the manual's."""
 
 from __future__ import annotations
 
@@ -8,6 +10,15 @@ import math
 import bpy
 import numpy as np
 from mathutils import Matrix, Vector
+
+# The manual's studio: a neutral grey world that lights the tree too, a sun from the front
+# left, a 50 mm lens on a 24 mm (vertical) sensor, 6 % of the half frame kept free.
+STUDIO_BACKGROUND = (0.42, 0.42, 0.42)
+STUDIO_SUN = dict(energy=3.5, angle_deg=6.0, rotation_deg=(40.0, 0.0, -35.0))
+STUDIO_LENS_MM, STUDIO_SENSOR_MM, STUDIO_MARGIN = 50.0, 24.0, 0.06
+# Degrees the camera looks down: more than half the vertical field of view (13.5 degrees at
+# 50 mm on a 24 mm sensor), so the horizon (and the ground's far edge) is above the frame.
+STUDIO_ELEVATION = 15.0
 
 
 def evaluated_points(mesh_objects) -> np.ndarray:
@@ -100,3 +111,58 @@ def plain_world(scene, colour, strength: float = 1.0, name: str = "World"):
     background.inputs["Strength"].default_value = strength
     scene.world = world
     return world
+
+
+def studio_scene(scene, samples: int):
+    """Set ``scene`` up as the manual's pictures are made: Cycles on the CPU with adaptive
+    sampling and OpenImageDenoise (when this build has it), the Standard view transform, the
+    grey world, the sun and a shadow-catcher ground (scaled to the tree by ``frame_tree``),
+    so only the tree and its shadow show."""
+    scene.render.engine = 'CYCLES'
+    cy = scene.cycles
+    cy.device = 'CPU'
+    cy.samples = samples
+    cy.use_adaptive_sampling = True
+    cy.adaptive_threshold = 0.05        # the flat grey background settles at once
+    cy.max_bounces = 4
+    cy.diffuse_bounces = 2
+    cy.glossy_bounces = 1
+    cy.transmission_bounces = 2
+    # transparent_max_bounces stays as it is: building the tree raised it to what its crown
+    # needs (render_settings.raise_transparent_bounces).
+    cy.use_denoising = denoiser_available()
+    if cy.use_denoising:
+        cy.denoiser = 'OPENIMAGEDENOISE'
+        # The default (accurate prefilter, high quality) costs as much as 16 samples.
+        for name, value in (("denoising_prefilter", 'FAST'), ("denoising_quality", 'BALANCED')):
+            if hasattr(cy, name):
+                setattr(cy, name, value)
+    scene.render.film_transparent = False
+    scene.render.resolution_percentage = 100
+    scene.render.image_settings.file_format = 'PNG'
+    scene.view_settings.view_transform = 'Standard'
+    scene.view_settings.look = 'None'
+    plain_world(scene, STUDIO_BACKGROUND, 1.0, name="Studio")
+    add_sun(scene, **STUDIO_SUN)
+    plane = bpy.data.meshes.new("Ground")
+    plane.from_pydata([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], [], [(0, 1, 2, 3)])
+    ground = bpy.data.objects.new("Ground", plane)
+    ground.is_shadow_catcher = True
+    scene.collection.objects.link(ground)
+    return scene
+
+
+def frame_tree(scene, points: np.ndarray, size, *, azimuth_deg: float,
+               elevation_deg: float = STUDIO_ELEVATION):
+    """The studio's ground fitted under ``points`` and a camera framing them (the manual's
+    lens and margin). The ground reaches far past the frame: its far edge and the horizon
+    leave a faint seam, so both stay out of the picture."""
+    lo, hi = points.min(0), points.max(0)
+    extent = float(max(hi - lo))
+    ground = scene.objects.get("Ground")
+    if ground is not None:
+        ground.location = (float(lo[0] + hi[0]) / 2.0, float(lo[1] + hi[1]) / 2.0, 0.0)
+        ground.scale = (extent * 200.0, extent * 200.0, 1.0)
+    return frame_camera(scene, points, size, azimuth_deg=azimuth_deg,
+                        elevation_deg=elevation_deg, margin=STUDIO_MARGIN,
+                        lens_mm=STUDIO_LENS_MM, sensor_mm=STUDIO_SENSOR_MM)
