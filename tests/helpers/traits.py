@@ -1,0 +1,122 @@
+"""The traits that make a species read as itself (../shared/notes/species.md, docs/species.md),
+measured on a grown tree's core model: its mesh (``MeshArrays``: material 1 is foliage) and
+its nodes. Every measure is in tree space (the root at the origin, Z up) and needs no
+Blender.
+
+- ``wh``: crown width over total height; the width is the mean of the tree's X and Y
+  extents (bark and leaves), the height its top.
+- ``crown_base``: where the foliage starts, as a share of the height: the 2 % quantile of
+  the leaf vertices' heights (a stray low card does not move it).
+- ``widest_at``: the height (share of H) of the tenth of the crown whose leaves spread
+  widest.
+- ``hanging_share``: the share of leaf vertices lower than the node their frond grew from
+  by at least 5 % of the tree's height: foliage that hangs from its limb.
+- ``tip_share``: per leaf vertex, where its frond sits along its branch (0 at the branch's
+  base, 1 at its tip); the share of leaf vertices on the outer fifth of their branch
+  (needles in tufts at the shoot ends, a bare inner crown).
+- ``leader_reaches_top``: whether the trunk's own line (order 0) reaches within 10 % of the
+  tree's top (a spruce's leader does; an open-grown oak's trunk vanishes into its limbs).
+- ``stems_at_base``: branches of order 0 or 1 starting below 10 % of the height (a bush's
+  and a shrub's several stems).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from treegen_addon.core import BEGIN, FROND
+from treegen_addon.core.geometry.skeleton import node_arc
+
+LEAVES = 1
+LOW_QUANTILE = 0.02
+HANG_DROP = 0.05
+TIP_ZONE = 0.8
+BANDS = 10
+
+
+@dataclass(frozen=True)
+class Traits:
+    height: float
+    wh: float
+    crown_base: float
+    widest_at: float
+    hanging_share: float
+    tip_share: float
+    leader_reaches_top: bool
+    stems_at_base: int
+    leaf_vertices: int
+
+    def row(self) -> str:
+        return (f"H {self.height:5.1f} m  W/H {self.wh:4.2f}  crown from {self.crown_base:4.2f}"
+                f"  widest at {self.widest_at:4.2f}  hanging {self.hanging_share:4.2f}"
+                f"  tips {self.tip_share:4.2f}  leader {'yes' if self.leader_reaches_top else 'no '}"
+                f"  stems {self.stems_at_base}")
+
+
+def leaf_positions(model) -> np.ndarray:
+    mesh = model.mesh
+    leaf_tris = mesh.triangles[mesh.material_index == LEAVES]
+    return mesh.positions[np.unique(leaf_tris)].astype(np.float64)
+
+
+def _leaf_vertex_ids(model) -> np.ndarray:
+    mesh = model.mesh
+    return np.unique(mesh.triangles[mesh.material_index == LEAVES])
+
+
+def measure(model) -> Traits:
+    mesh, nodes = model.mesh, model.nodes
+    pos = mesh.positions.astype(np.float64)
+    height = float(pos[:, 2].max())
+    width = float(np.mean(pos[:, :2].max(0) - pos[:, :2].min(0)))
+    leaf_ids = _leaf_vertex_ids(model)
+    leaf = pos[leaf_ids]
+    if len(leaf) == 0:
+        crown_base = widest_at = hanging = tips = 0.0
+    else:
+        crown_base = float(np.quantile(leaf[:, 2], LOW_QUANTILE)) / height
+        widest_at = _widest_band(leaf, height)
+        frond = mesh.vertex_node[leaf_ids]
+        below = leaf[:, 2] < nodes.position[frond, 2] - HANG_DROP * height
+        hanging = float(below.mean())
+        arc, length = node_arc(nodes)
+        on_branch = nodes.parent[frond]                 # the node the frond hangs from
+        along = arc[on_branch] / np.maximum(length[on_branch], 1e-9)
+        tips = float((along >= TIP_ZONE).mean())
+    trunk = (nodes.order == 0) & (nodes.type != FROND)
+    leader = bool(nodes.position[trunk, 2].max() >= 0.9 * height) if trunk.any() else False
+    starts = (nodes.type == BEGIN) & (nodes.order <= 1) & (nodes.position[:, 2] < 0.1 * height)
+    return Traits(height, width / height, crown_base, widest_at, hanging, tips, leader,
+                  int(starts.sum()), len(leaf))
+
+
+def _widest_band(leaf: np.ndarray, height: float) -> float:
+    """Middle height (share of H) of the band of BANDS whose leaves spread widest."""
+    lo = leaf[:, 2].min()
+    edges = np.linspace(lo, leaf[:, 2].max(), BANDS + 1)
+    band = np.clip(np.searchsorted(edges, leaf[:, 2], side="right") - 1, 0, BANDS - 1)
+    spread = np.zeros(BANDS)
+    for b in range(BANDS):
+        xy = leaf[band == b, :2]
+        if len(xy) > 1:
+            spread[b] = float(np.mean(xy.max(0) - xy.min(0)))
+    best = int(spread.argmax())
+    return float((edges[best] + edges[best + 1]) / 2.0) / height
+
+
+def median_traits(preset_id: str, seeds=(1, 2, 3)) -> dict:
+    """Each trait's median over ``seeds`` of the built-in preset (and the per-seed values)."""
+    from treegen_addon.core import build_tree
+    from treegen_addon.formats import presets
+    params = presets.load_preset(preset_id)
+    each = [measure(build_tree(params.replace(seed=s))) for s in seeds]
+    fields = [f for f in Traits.__dataclass_fields__]
+    return {f: float(np.median([getattr(t, f) for t in each])) for f in fields} | {"each": each}
+
+
+def out_of_range(measured: dict, ranges: dict) -> list[str]:
+    """The traits whose median lies outside its (lo, hi) range, as readable lines."""
+    return [f"{name} {measured[name]:.2f} not in [{lo}, {hi}]"
+            for name, (lo, hi) in ranges.items() if not lo <= measured[name] <= hi]
