@@ -77,7 +77,6 @@ on the full run, after the batch throughput, what each animation clip costs on W
 from __future__ import annotations
 
 import argparse
-import contextlib
 import cProfile
 import dataclasses
 import inspect
@@ -87,57 +86,26 @@ import os
 import pstats
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 import types
 from collections import defaultdict
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from common import LARGE, ROOT, WORKLOADS, params_for, perf, summary
+from scene import clean_scene, exit_process, quiet, register_addon, tree_objects
 
-import bpy  # noqa: E402  (first: it makes bmesh importable)
-import bmesh  # noqa: E402
-import numpy as np  # noqa: E402
+import bpy  # (first: it makes bmesh importable)
+import bmesh
+import numpy as np
 
-import treegen_addon  # noqa: E402
-from treegen_addon.blender import build, export, mesh as blender_mesh  # noqa: E402
+from treegen_addon.blender import build, export, mesh as blender_mesh
 from treegen_addon.core.geometry import colliders, mesh as core_mesh, skeleton
 from treegen_addon.core.growth import virtual_tree as growth
-from treegen_addon.core.motion import wind  # noqa: E402
-from treegen_addon.core.growth import surroundings  # noqa: E402
-from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
+from treegen_addon.core.motion import wind
+from treegen_addon.core.growth import surroundings
+from treegen_addon.core.params import TreeGrowthProperties
 
-perf = time.perf_counter
-
-LARGE = dict(max_iteration_count=40, two_split_chance=30.0, three_split_chance=8.0,
-             four_split_chance=2.0, frond_create_chance=60.0, min_frond_create_iteration=10,
-             min_split_size=0.03, root_dimensions=(0.4, 0.4, 0.3))
-HUGE = dict(max_iteration_count=60, two_split_chance=40.0, three_split_chance=10.0,
-            four_split_chance=3.0, frond_create_chance=80.0, min_frond_create_iteration=10,
-            min_split_size=0.02, branch_resolution=12, root_dimensions=(0.6, 0.6, 0.3))
-# W-large with every growth control beyond the chapter switched on: its core cost per node
-# is held against W-large's (the chapter's model) in the report.
-SHAPE = dict(LARGE, gravity=15.0, length_ratio_1=0.6, length_ratio_2=0.7,
-             split_chance_by_order=0.8, crown_shape="conical", branch_placement="whorl",
-             whorl_branches=3, dominant_trunk=True, base_flare=0.5, leaf_cards=2,
-             leaf_orientation="upward", two_split_chance=45.0)
-# W-shape with each of its leaf cards a twig of six small cards (core/geometry/twigs.py).
-TWIGS = dict(SHAPE, twig_leaves=6)
-# W-large grown in light and shade (core/growth/surroundings.py, Palubicki et al.'s shadow grid):
-# its core cost per node is held against W-large's, per node grown and per node kept.
-LIGHT = dict(LARGE, light=True)
-WORKLOADS = {
-    "W-default": dict(params={}, seeds=list(range(1, 21)), warm=True),
-    # The glTF export of a W-large tree takes seconds, so it is timed on one tree: the seed
-    # whose tree has the median node count.
-    "W-large": dict(params=LARGE, seeds=list(range(1, 6)), warm=False, export="median"),
-    "W-huge": dict(params=HUGE, seeds=[1], warm=False, export="median"),
-    "W-shape": dict(params=SHAPE, seeds=list(range(1, 6)), warm=False),
-    "W-twigs": dict(params=TWIGS, seeds=list(range(1, 6)), warm=False),
-    "W-light": dict(params=LIGHT, seeds=list(range(1, 6)), warm=False),
-}
 SHAPE_PER_NODE_LIMIT = 1.5   # W-shape's core cost per node over W-large's
 LIGHT_PER_NODE_LIMIT = 3.0   # W-light's core cost per grown node over W-large's
 COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
@@ -156,55 +124,7 @@ WIND_ALTERNATIONS = 6
 RATIOS = ("ratio", "blender_ratio", "ratio_angle", "ratio_route")
 
 
-# --- statistics -------------------------------------------------------------------------------
-
-def summary(values):
-    v = sorted(float(x) for x in values)
-    if not v:
-        return None
-    q = statistics.quantiles(v, n=4, method="inclusive") if len(v) > 1 else [v[0]] * 3
-    return {"median": statistics.median(v), "min": v[0], "max": v[-1],
-            "q1": q[0], "q3": q[2], "n": len(v)}
-
-
-@contextlib.contextmanager
-def quiet():
-    """Blender's and the exporters' own messages go to a temporary file while the block
-    runs (export.captured_output); they are printed if the block fails."""
-    with export.captured_output() as text:
-        try:
-            yield
-        except BaseException as err:
-            failure, log = err, text()
-        else:
-            failure = None
-    if failure is not None:
-        sys.stderr.write(log[-4000:])
-        raise failure
-
-
-# --- scene ------------------------------------------------------------------------------------
-
-def clean_scene():
-    """An empty factory scene. The add-on registered from source survives it (checked)."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    if not hasattr(bpy.types, "OBJECT_OT_treegen_add"):
-        treegen_addon.register()
-
-
-def register_addon():
-    if not hasattr(bpy.types, "OBJECT_OT_treegen_add"):
-        treegen_addon.register()
-    clean_scene()
-    if not hasattr(bpy.types, "OBJECT_OT_treegen_add") or not hasattr(bpy.types.Object, "treegen"):
-        raise RuntimeError("TreeGen is not registered after read_factory_settings")
-
-
 # --- core -------------------------------------------------------------------------------------
-
-def params_for(workload: str, seed: int) -> TreeGrowthProperties:
-    return TreeGrowthProperties(seed=seed, **WORKLOADS[workload]["params"])
-
 
 def run_core(params: TreeGrowthProperties) -> tuple[dict, dict, dict]:
     """The four core stages called directly, chained as core.build.build_tree chains them."""
@@ -375,12 +295,6 @@ def run_operator(params: TreeGrowthProperties) -> dict:
         t["op_create_other"] = t["op_create_tree"] - sum(t.get(k, 0.0) for k in OP_STAGES)
         t["op_after"] = total - t["op_create_tree"]
     return t, probe.missing
-
-
-def tree_objects():
-    arm = bpy.context.view_layer.objects.active
-    meshes = [c for c in arm.children if c.type == 'MESH']
-    return arm, meshes
 
 
 # --- wind frame -------------------------------------------------------------------------------
@@ -943,7 +857,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    rc = main()
-    if bpy.app.version < (4, 3, 0):
-        export.exit_now(rc)  # the bpy 4.2 module crashes at exit (process.py)
-    sys.exit(rc)
+    exit_process(main())

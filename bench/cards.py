@@ -16,17 +16,13 @@ card). ``transparent_area_cutout`` is the cut card's transparent area in units o
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
+from common import ROOT
 
 from treegen_addon.core.geometry import leaf_outline
-from treegen_addon.core import textures  # noqa: E402
-from treegen_addon.core.geometry.mesh import frond_layout  # noqa: E402
+from treegen_addon.core import textures
+from treegen_addon.core.geometry.mesh import frond_layout
 
 
 def measure(out_dir: Path | None = None) -> dict:

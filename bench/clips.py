@@ -19,24 +19,21 @@ import argparse
 import json
 import os
 import statistics
-import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
+from common import LARGE, ROOT, perf
+from scene import exit_process
 
-import bpy  # noqa: E402
+import bpy
 
-from treegen_addon.blender import animation, build, clip_tracks, export  # noqa: E402
-from treegen_addon.blender.export import scene as export_scene  # noqa: E402
-from treegen_addon.core import build_tree  # noqa: E402
-from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS  # noqa: E402
-from treegen_addon.core.motion.clips import build_clips  # noqa: E402
-from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
-from treegen_addon.core.motion.wind import rest_space_axes  # noqa: E402
+from treegen_addon.blender import animation, build, clip_tracks, export
+from treegen_addon.blender.export import scene as export_scene
+from treegen_addon.core import build_tree
+from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS
+from treegen_addon.core.motion.clips import build_clips
+from treegen_addon.core.params import TreeGrowthProperties
+from treegen_addon.core.motion.wind import rest_space_axes
 
 RUNS = 3
 
@@ -44,9 +41,9 @@ RUNS = 3
 def _median_time(fn) -> float:
     times = []
     for _ in range(RUNS):
-        t0 = time.perf_counter()
+        t0 = perf()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(perf() - t0)
     return statistics.median(times)
 
 
@@ -124,7 +121,6 @@ def table(result: dict) -> str:
 
 
 def main() -> int:
-    from bench import LARGE
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "out")
@@ -134,7 +130,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    rc = main()
-    if bpy.app.version < (4, 3, 0):
-        export.exit_now(rc)
-    sys.exit(rc)
+    exit_process(main())

@@ -722,7 +722,7 @@ def test_small_counts_in_prose():
 def test_benchmark_tree_sizes():
     """bench/README.md's W-default and W-large sizes at seed 1 (W-huge's takes too long to
     grow here)."""
-    source = (ROOT / "bench" / "bench.py").read_text(encoding="utf-8")
+    source = (ROOT / "bench" / "common.py").read_text(encoding="utf-8")
     call = next(node.value for node in ast.parse(source).body       # LARGE = dict(...)
                 if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "LARGE")
     large = {kw.arg: ast.literal_eval(kw.value) for kw in call.keywords}
