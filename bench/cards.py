@@ -15,10 +15,9 @@ card). ``transparent_area_cutout`` is the cut card's transparent area in units o
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from common import ROOT
+from common import ROOT, write_json
 
 from treegen_addon.core.geometry import leaf_outline
 from treegen_addon.core import textures
@@ -44,8 +43,7 @@ def measure(out_dir: Path | None = None) -> dict:
         }
     result = {"texture_size": leaf_outline.TEXTURE_SIZE, "kinds": kinds}
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "bench-cards.json").write_text(json.dumps(result, indent=1))
+        write_json(out_dir / "bench-cards.json", result)
     return result
 
 

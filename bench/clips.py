@@ -16,13 +16,12 @@ median of 3 runs.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import tempfile
 from pathlib import Path
 
-from common import LARGE, ROOT, perf
+from common import LARGE, ROOT, perf, write_json
 from scene import exit_process
 
 import bpy
@@ -101,8 +100,7 @@ def measure(large: dict, seed: int = 1, out_dir: Path | None = None) -> dict:
               "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "cpus": os.cpu_count()}
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "bench-clips.json").write_text(json.dumps(result, indent=1))
+        write_json(out_dir / "bench-clips.json", result)
     return result
 
 

@@ -1,12 +1,14 @@
 """What every bench script shares, none of it Blender's: the repository root (put on
 ``sys.path`` on import, so ``treegen_addon`` is imported from this checkout whichever
-script runs), the clock, the summary statistics of a stage, and the workloads table.
+script runs), the clock, the summary statistics of a stage, the workloads table, and how
+a result is written to ``out/``.
 
 Import it before ``treegen_addon``. Blender's scene and messages are in ``scene.py``.
 """
 
 from __future__ import annotations
 
+import json
 import statistics
 import sys
 import time
@@ -65,3 +67,11 @@ def summary(values):
     return {"median": statistics.median(v), "min": v[0], "max": v[-1],
             "q1": q[0], "q3": q[2], "n": len(v)}
 
+
+# --- output -----------------------------------------------------------------------------------
+
+def write_json(path: Path, data) -> None:
+    """One result file of ``out/`` (its folder made if need be), indented as every bench
+    JSON is."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1))

@@ -26,19 +26,20 @@ def run_export(arm, directory: str) -> tuple[dict, int]:
     """Time the command line's own .glb writer (the options ``treegen generate`` uses), then
     its USD writer; returns the times and the .glb's size in bytes."""
     path = os.path.join(directory, "tree.glb")
-    with quiet():
-        t0 = perf()
-        export.write_gltf(Path(path), "glb", arm)
-        t = perf() - t0
+    t = _timed_write(export.write_gltf, path, "glb", arm)
     size = os.path.getsize(path)
     os.remove(path)
     # The same tree as USD (crate), by the command's USD writer; its textures/ go too.
     usd = os.path.join(directory, "tree.usdc")
-    with quiet():
-        t0 = perf()
-        export.write_usd(Path(usd), "usdc", arm)
-        t_usd = perf() - t0
+    t_usd = _timed_write(export.write_usd, usd, "usdc", arm)
     os.remove(usd)
     shutil.rmtree(os.path.join(directory, "textures"), ignore_errors=True)
     return {"export_glb": t, "export_usd": t_usd}, size
 
+
+def _timed_write(write, path: str, kind: str, arm) -> float:
+    """Seconds ``write`` (an export writer) takes to write ``arm``'s tree to ``path``."""
+    with quiet():
+        t0 = perf()
+        write(Path(path), kind, arm)
+        return perf() - t0

@@ -104,16 +104,10 @@ class Probe:
         return wrapped
 
     def _view_layer_update(self, fn):
-        acc = self.acc
+        timed = self._timed("op_view_layer_update", fn)
 
         def wrapped(*args, **kwargs):
-            if self.inside_create:
-                return fn(*args, **kwargs)
-            t0 = perf()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                acc["op_view_layer_update"] += perf() - t0
+            return fn(*args, **kwargs) if self.inside_create else timed(*args, **kwargs)
         return staticmethod(wrapped)
 
     def _curve_factory(self, factory):

@@ -28,7 +28,7 @@ import os
 import statistics
 from pathlib import Path
 
-from common import WORKLOADS, summary
+from common import WORKLOADS, summary, write_json
 
 import bpy
 
@@ -131,7 +131,7 @@ def merge_json(path: Path, entries: list) -> list:
     merged = [e for e in old if e.get("workload") not in names] + entries
     order = list(WORKLOADS)
     merged.sort(key=lambda e: order.index(e["workload"]) if e["workload"] in order else 99)
-    path.write_text(json.dumps(merged, indent=1))
+    write_json(path, merged)
     return merged
 
 

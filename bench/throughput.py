@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import ROOT
+from common import ROOT, write_json
 
 SEEDS = "1-20"
 MODES = {"--jobs 2": ["--jobs", "2"], "--cluster local:2": ["--cluster", "local:2"]}
@@ -54,8 +54,7 @@ def measure(out_dir: Path, log=print) -> dict:
             log(f"batch throughput: {name} (W-default, seeds {SEEDS})")
             result["modes"][name] = run_mode(args, Path(tmp) / name.strip("-").replace(" ", "_")
                                              .replace(":", "_"))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "bench-batch.json").write_text(json.dumps(result, indent=1))
+    write_json(out_dir / "bench-batch.json", result)
     return result
 
 
