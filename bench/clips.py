@@ -2,7 +2,8 @@
 its action in Blender (curves and keys, the same bulk writer as the tree builder's, no
 channel groups above 500 bones as there), and its share of the .glb (a file with only that
 clip against one with none). The default tree has one clip (Breeze), so its cost is what
-``op_action`` of bench.py already measures; the other clips cost only when asked for.
+``op_action`` of bench.py (operator_stages.py) already measures; the other clips cost only
+when asked for.
 
     python bench/clips.py                  # alone; bench/bench.py prints it too (full run)
     python bench/clips.py --seed 2
