@@ -2,7 +2,8 @@
 its action in Blender (curves and keys, the same bulk writer as the tree builder's, no
 channel groups above 500 bones as there), and its share of the .glb (a file with only that
 clip against one with none). The default tree has one clip (Breeze), so its cost is what
-``op_action`` of bench.py already measures; the other clips cost only when asked for.
+``op_action`` of bench.py (operator_stages.py) already measures; the other clips cost only
+when asked for.
 
     python bench/clips.py                  # alone; bench/bench.py prints it too (full run)
     python bench/clips.py --seed 2
@@ -16,27 +17,23 @@ median of 3 runs.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
-import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
+from common import LARGE, ROOT, perf, write_json
+from scene import exit_process
 
-import bpy  # noqa: E402
+import bpy
 
-from treegen_addon.blender import animation, build, clip_tracks, export  # noqa: E402
-from treegen_addon.blender.export import scene as export_scene  # noqa: E402
-from treegen_addon.core import build_tree  # noqa: E402
-from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS  # noqa: E402
-from treegen_addon.core.motion.clips import build_clips  # noqa: E402
-from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
-from treegen_addon.core.motion.wind import rest_space_axes  # noqa: E402
+from treegen_addon.blender import animation, build, clip_tracks, export
+from treegen_addon.blender.export import scene as export_scene
+from treegen_addon.core import build_tree
+from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS
+from treegen_addon.core.motion.clips import build_clips
+from treegen_addon.core.params import TreeGrowthProperties
+from treegen_addon.core.motion.wind import rest_space_axes
 
 RUNS = 3
 
@@ -44,9 +41,9 @@ RUNS = 3
 def _median_time(fn) -> float:
     times = []
     for _ in range(RUNS):
-        t0 = time.perf_counter()
+        t0 = perf()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(perf() - t0)
     return statistics.median(times)
 
 
@@ -104,8 +101,7 @@ def measure(large: dict, seed: int = 1, out_dir: Path | None = None) -> dict:
               "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "cpus": os.cpu_count()}
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "bench-clips.json").write_text(json.dumps(result, indent=1))
+        write_json(out_dir / "bench-clips.json", result)
     return result
 
 
@@ -124,7 +120,6 @@ def table(result: dict) -> str:
 
 
 def main() -> int:
-    from bench import LARGE
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "out")
@@ -134,7 +129,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    rc = main()
-    if bpy.app.version < (4, 3, 0):
-        export.exit_now(rc)
-    sys.exit(rc)
+    exit_process(main())
