@@ -14,8 +14,9 @@ Blender.
 - ``tip_share``: per leaf vertex, where its frond sits along its branch (0 at the branch's
   base, 1 at its tip); the share of leaf vertices on the outer fifth of their branch
   (needles in tufts at the shoot ends, a bare inner crown).
-- ``leader_reaches_top``: whether the trunk's own line (order 0) reaches within 10 % of the
-  tree's top (a spruce's leader does; an open-grown oak's trunk vanishes into its limbs).
+- ``leader_reaches_top``: whether the trunk's own line (the first branch, from the root)
+  reaches within 10 % of the tree's top (a spruce's leader does; an open-grown oak's trunk
+  vanishes into its limbs).
 - ``stems_at_base``: branches of order 0 or 1 starting below 10 % of the height (a bush's
   and a shrub's several stems).
 """
@@ -85,7 +86,7 @@ def measure(model) -> Traits:
         on_branch = nodes.parent[frond]                 # the node the frond hangs from
         along = arc[on_branch] / np.maximum(length[on_branch], 1e-9)
         tips = float((along >= TIP_ZONE).mean())
-    trunk = (nodes.order == 0) & (nodes.type != FROND)
+    trunk = (nodes.branch == 0) & (nodes.type != FROND)
     leader = bool(nodes.position[trunk, 2].max() >= 0.9 * height) if trunk.any() else False
     starts = (nodes.type == BEGIN) & (nodes.order <= 1) & (nodes.position[:, 2] < 0.1 * height)
     return Traits(height, width / height, crown_base, widest_at, hanging, tips, leader,

@@ -190,6 +190,15 @@ class TreeGrowthProperties:
     dominant_trunk: bool = _p(
         False, "The trunk's continuation never bends at random and never ends at a split, so "
         "it stays straight and leads the tree to its top", section="Shape")
+    trunk_fork_iteration: int = _p(
+        0, "At this iteration the trunk ends in a fork of trunk_fork_branches limbs: a short "
+        "trunk vanishing into scaffold limbs, no leader (an oak, a cherry, a willow); 0: the "
+        "chapter, the trunk splits and ends only by chance", section="Shape", lo=0, hi=400)
+    trunk_fork_branches: int = _p(
+        3, "Limbs the trunk forks into at trunk_fork_iteration", section="Shape", lo=2, hi=8)
+    trunk_fork_angle: float = _p(
+        35.0, "How far the limbs of a trunk fork lean away from the trunk (the split cone "
+        "still turns every other new branch)", section="Shape", unit="deg", lo=0.0, hi=90.0)
 
     # --- Mesh & Bones ------------------------------------------------------------------
     branch_resolution: int = _p(

@@ -10,7 +10,8 @@ its parameters are at their defaults, so the chapter's tree stays bit-identical:
   chapter), and :meth:`Shape.split_count` - how many start at a whorl;
 * :meth:`Shape.split_scale` - the split chances by branch order;
 * :meth:`Shape.droop` - the pull of gravity on a continuation's direction;
-* :attr:`Shape.straight_trunk` - the trunk keeps its line and is never ended by a split.
+* :attr:`Shape.straight_trunk` - the trunk keeps its line and is never ended by a split;
+* :meth:`Shape.trunk_fork` - the trunk ends in a fork of limbs at a chosen iteration.
 
 The exact rules are stated in docs/algorithm.md, "Beyond the chapter". Vector maths uses
 ``math`` on tuples, as growth.py does, for the same bit-for-bit reasons.
@@ -135,6 +136,15 @@ class Shape:
                 and order == 0):
             return self.p.whorl_branches
         return count
+
+    def trunk_fork(self, order: int, iteration: int) -> int:
+        """New branches a trunk line (order 0) forks into at this node, ending there (0: no
+        forced fork). The limbs carry the trunk's order on, as a split that ends its branch
+        does, but start after trunk_fork_iteration, so they do not fork again."""
+        if (order == 0 and self.p.trunk_fork_iteration > 0
+                and iteration == self.p.trunk_fork_iteration):
+            return self.p.trunk_fork_branches
+        return 0
 
     def start_radii(self, dims: tuple, fork: bool) -> tuple:
         """A new branch's start dims: the chapter's radii times branch_radius_scale (a fork

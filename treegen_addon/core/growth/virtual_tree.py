@@ -30,6 +30,9 @@ from .shape import BranchState, Shape
 # New branches start this many taper steps thinner than their parent (seed fStepScale):
 # thin enough to be rotated inside the parent without piercing its skin.
 BRANCH_STEP_SCALE = 4.0
+# What the new branches at a node are: side branches, a fork that carries its branch on
+# (the continuation ended at the split), or the limbs a trunk forks into (trunk_fork_*).
+BRANCHES, FORK, LIMBS = "branches", "fork", "limbs"
 
 
 class TreeTooLargeError(ValueError):
@@ -126,9 +129,10 @@ class _Grower:
         """The seed's recursive BuildBranchNodes, run on an explicit stack.
 
         A frame is [node, iteration, stage, new branches left, continuation is END, branch
-        state, new branches in all, whorl index]; stage 0 makes the continuation, 1 the new
-        branches (one per visit), 2 the frond."""
-        stack = [[start, start_iteration, 0, 0, False, branch, 0, 0]]
+        state, new branches in all, whorl index, kind of the new branches (BRANCHES, FORK:
+        they carry the branch on, LIMBS: a trunk fork's)]; stage 0 makes the continuation, 1
+        the new branches (one per visit), 2 the frond."""
+        stack = [[start, start_iteration, 0, 0, False, branch, 0, 0, BRANCHES]]
         while stack:
             frame = stack[-1]
             node, iteration, stage, branch = frame[0], frame[1], frame[2], frame[5]
@@ -136,27 +140,30 @@ class _Grower:
                 if self.type[node] == END:
                     stack.pop()
                     continue
-                child, new_branches, ends = self.continue_branch(node, iteration, branch)
+                child, new_branches, ends, kind = self.continue_branch(node, iteration, branch)
                 frame[2], frame[3], frame[4], frame[6] = 1, new_branches, ends, new_branches
+                frame[8] = kind
                 if new_branches:
                     # The whorl's number along its branch, taken now: the branches themselves
                     # start after the continuation's whole subtree has grown.
                     frame[7] = branch.whorls
                     branch.whorls += 1
-                stack.append([child, iteration + 1, 0, 0, False, branch, 0, 0])
+                stack.append([child, iteration + 1, 0, 0, False, branch, 0, 0, BRANCHES])
             elif stage == 1 and frame[3] > 0:
                 frame[3] -= 1
                 index = frame[6] - frame[3] - 1
                 uid, state = self.start_branch(node, iteration, branch, (index, frame[6],
-                                               frame[7]), fork=frame[4])
-                stack.append([uid, iteration + 1, 0, 0, False, state, 0, 0])
+                                               frame[7]), kind=frame[8])
+                stack.append([uid, iteration + 1, 0, 0, False, state, 0, 0, BRANCHES])
             else:
                 self.maybe_frond(node, iteration, frame[4])
                 stack.pop()
 
     def continue_branch(self, node: int, iteration: int, branch: BranchState):
         """Make the node's continuation child; return it, the number of new branches to
-        start beside it, and whether the continuation ends the branch."""
+        start beside it, whether the continuation ends the branch, and the new branches'
+        kind: FORK (they carry the branch on: the chapter, exactly when it ends at a split),
+        LIMBS (a trunk fork's, branches of the trunk) or BRANCHES."""
         p = self.p
         dims = self.dims[node]
         ends = iteration == branch.end
@@ -177,6 +184,11 @@ class _Grower:
             if new_count > 1 and self.chance(p.split_end_chance) and not straight:
                 ends = True
         step = branch.step
+        limbs = self.shape.trunk_fork(branch.order, iteration)
+        if not (limbs and iteration < branch.end and _can_step(dims, step, BRANCH_STEP_SCALE)):
+            limbs = 0
+        elif limbs:
+            ends = True                                 # the trunk ends in its limbs
         sx, sy, sz = step
         if not _can_step(dims, step, 1.0):
             ends = True  # too thin or short for another full step
@@ -201,7 +213,10 @@ class _Grower:
         # New branches need room to start four steps thinner than this node.
         if not _can_step(dims, step, BRANCH_STEP_SCALE):
             new_count = 1
-        return child, self.shape.split_count(new_count - 1, branch.order), ends
+        if limbs:
+            return child, limbs, ends, LIMBS
+        return (child, self.shape.split_count(new_count - 1, branch.order), ends,
+                FORK if ends else BRANCHES)
 
     def droop(self, uid: int, order: int, length: float):
         """Gravity on a continuation (beyond the chapter, see shape.py)."""
@@ -212,14 +227,20 @@ class _Grower:
             self.right[uid] = _orthonormal_right(d, self.right[uid])
 
     def start_branch(self, node: int, iteration: int, branch: BranchState, place: tuple,
-                     fork: bool):
-        """A BEGIN node four taper steps thinner than its parent, bent with the split cone
-        (and, unlike a continuation, not pulled toward the parent or growth direction).
-        Returns it and its branch's state. ``place``: (index among this node's new branches,
-        their count, the node's whorl number); ``fork``: the parent ends at this split."""
+                     kind: str):
+        """A BEGIN node four taper steps thinner than its parent (a trunk fork's limb: one),
+        bent with the split cone
+        (a trunk fork's limbs: by trunk_fork_angle) and, unlike a continuation, not pulled
+        toward the parent or growth direction. Returns it and its branch's state.
+        ``place``: (index among this node's new branches, their count, the node's whorl
+        number); ``kind``: FORK where the parent ends at this split, LIMBS for a trunk
+        fork's, else BRANCHES."""
+        fork = kind == FORK
         p = self.p
         dims = self.dims[node]
-        k = BRANCH_STEP_SCALE
+        # A trunk fork's limbs start as thick as the trunk's next segment would: the trunk
+        # goes on in them (four steps thinner, they would leave a notch at the fork).
+        k = 1.0 if kind == LIMBS else BRANCH_STEP_SCALE
         sx, sy, sz = branch.step
         position = _add(self.pos[node], _scale(self.dir[node], dims[2]))
         chapter_dims = (dims[0] - sx * k, dims[1] - sy * k, dims[2] - sz * k)
@@ -230,8 +251,9 @@ class _Grower:
                             start_dims, iteration, 0, state.order)
         turn = self.shape.placement_turn(branch.placed, *place)
         branch.placed += 1
-        self.deviate(uid, p.split_deviation_min_cone, p.split_deviation_max_cone,
-                     p.split_deviation_rotate, turn)
+        lo, hi = ((p.trunk_fork_angle, p.trunk_fork_angle) if kind == LIMBS
+                  else (p.split_deviation_min_cone, p.split_deviation_max_cone))
+        self.deviate(uid, lo, hi, p.split_deviation_rotate, turn)
         if self.shape.gravity:
             self.level_above_ground(uid)
         return uid, state
