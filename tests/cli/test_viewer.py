@@ -109,7 +109,10 @@ def viewed(tmp_path_factory):
     doc, _ = gltf_json.read(glb, "glb")
     anim = next(a for a in doc["animations"] if a["name"] == "Wind")
     duration = max(doc["accessors"][s["input"]]["max"][0] for s in anim["samplers"])
+    lod0 = next(n for n in doc["nodes"] if n.get("name") == "Tree_LOD0")
     facts = {"joints": [len(s["joints"]) for s in doc["skins"]], "duration": duration,
+             "msft_lod": [doc["nodes"][i]["name"] for i in lod0["extensions"]["MSFT_lod"]["ids"]],
+             "scene_roots": [doc["nodes"][i].get("name") for i in doc["scenes"][0]["nodes"]],
              "channels": len(anim["channels"]),
              "levels": sorted(n["name"] for n in doc["nodes"]
                               if re.fullmatch(r"Tree_LOD\d+", n.get("name", "")))}
@@ -187,6 +190,17 @@ def test_the_lod_switch_draws_exactly_one_level(viewed):
         assert lod["pixels"] > 1000, lod            # and they cover the tree's place
     tris = [lod["triangles"] for lod in report["lod"]]
     assert tris[0] > tris[1] > tris[2] and tris[2] <= 64, tris   # the cards are tiny
+
+
+def test_a_plain_gltfloader_shows_only_lod0(viewed):
+    """The lighter levels hang on Tree_LOD0 as MSFT_lod, outside the scene's nodes: three.js'
+    own GLTFLoader (which ignores the extension) loads the full-detail tree alone, where it
+    used to draw all three levels on top of each other; the viewer's plugin finds the rest."""
+    report, facts = viewed["report"], viewed["file"]
+    assert facts["msft_lod"] == ["Tree_LOD1", "Tree_LOD2"]
+    assert "Tree_LOD0" in facts["scene_roots"]
+    assert not {"Tree_LOD1", "Tree_LOD2"} & set(facts["scene_roots"])
+    assert report["plain_loader_levels"] == ["Tree_LOD0"]
 
 
 def test_screenshots_show_the_tree(viewed):

@@ -8,6 +8,7 @@ import argparse
 
 from ..core.numbers import number_text
 from ..core.params import field_infos, field_kind, range_text
+from ..formats.tree_task import LOD_FILES
 from .common import (DEFAULT_FORMATS, DEFAULT_NAME, FIELD_OPTIONS, FORMATS, KIND_METAVAR,
                      SWITCH_OPTIONS, PROG, fields_by_name)
 
@@ -93,6 +94,12 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--format", metavar="FMT", action="append", default=[], dest="formats",
                      help=f"output format, repeatable or a comma list: {', '.join(FORMATS)} "
                           f"(default: {','.join(DEFAULT_FORMATS)})")
+    gen.add_argument("--lod-files", choices=LOD_FILES, default="one", dest="lod_files",
+                     help="with levels of detail (--lod N, impostor): 'one' file per tree "
+                          "(default; in glTF the lighter levels hang on Tree_LOD0 as "
+                          "MSFT_lod, so plain viewers show LOD0 alone) or one file "
+                          "'per-level', NAME_LOD0.glb, NAME_LOD1.glb, ... (glb, gltf and "
+                          "fbx; the other formats keep one file)")
     gen.add_argument("--obstacles", metavar="FILES", default=None,
                      help="comma-separated mesh files (.obj, .stl, .glb, .gltf) the trees "
                           "grow around, placed as the files say with the tree at the origin")

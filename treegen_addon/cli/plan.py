@@ -11,6 +11,7 @@ import tempfile
 from pathlib import Path
 
 from ..formats import presets, records
+from ..formats.tree_task import LEVEL_FORMATS, level_file_name
 from ..core.params import ParameterError, TreeGrowthProperties, field_infos, field_kind
 from .common import (DEFAULT_FORMATS, DEFAULT_PRESET_LABEL, FIELD_OPTIONS, FORMATS,
                      IMAGE_SUFFIX, MAX_PARAMS_BYTES, MAX_TREES, NAME_FIELDS, SWITCH_OPTIONS,
@@ -30,6 +31,8 @@ class Tree:
     conflicts: list = dataclasses.field(default_factory=list)
     # [(format, Path, differences)]: existing files made from other parameters; a tree
     # with any is not built (nothing of it is written)
+    levels: dict = dataclasses.field(default_factory=dict)
+    # --lod-files per-level: {Path: the level of detail that file holds}
 
 
 @dataclasses.dataclass
@@ -54,6 +57,7 @@ class Plan:
     only_missing: Path | None = None
     cluster: str | None = None     # --cluster: a Dask scheduler's address, or local:N
     obstacles: list = dataclasses.field(default_factory=list)   # --obstacles: checked paths
+    lod_files: str = "one"         # --lod-files: "one" file, or one file "per-level"
 
 
 def load_base(args) -> tuple[TreeGrowthProperties, str, str | None]:
@@ -250,6 +254,8 @@ def make_plan(args) -> Plan:
     obstacles = check_obstacle_files(getattr(args, "obstacles", None))
     seeds = plan_seeds(params, args)
     formats = parse_formats(args.formats)
+    lod_files = getattr(args, "lod_files", "one")
+    check_lod_files(lod_files, params, formats)
     out = Path(args.out).expanduser()
     check_out_dir(out)
     manifest = Path(args.manifest).expanduser() if args.manifest else None
@@ -280,7 +286,8 @@ def make_plan(args) -> Plan:
     for index, seed, name in named:
         tree_params = params.replace(seed=seed)
         outputs, kept, conflicts = [], [], []
-        for fmt, path in output_paths(out, name, formats, tree_params):
+        levels = level_paths(out, name, formats, tree_params) if lod_files != "one" else {}
+        for fmt, path in output_paths(out, name, formats, tree_params, levels):
             if path.exists() and path.is_dir():
                 raise UsageError(f"{str(path)!r} is a folder")
             if not path.exists() or args.force:
@@ -295,7 +302,8 @@ def make_plan(args) -> Plan:
                 kept.append((fmt, path, verdict))
         if conflicts:
             outputs = []    # never a mix of files from two parameter sets under one name
-        trees.append(Tree(index, seed, name, tree_params, outputs, kept, conflicts))
+        trees.append(Tree(index, seed, name, tree_params, outputs, kept, conflicts,
+                          {path: level for (_fmt, level), path in levels.items()}))
     if manifest is not None and any(manifest.resolve() == p.resolve()
                                     for t in trees for p in _paths(t)):
         raise UsageError(f"--manifest {str(manifest)!r} is also an output file")
@@ -304,13 +312,51 @@ def make_plan(args) -> Plan:
                 quiet=args.quiet, verbose=args.verbose,
                 generator=f"TreeGen {treegen_version() or ''}".strip(), run=run,
                 carried=carried, only_missing=only_missing, cluster=args.cluster,
-                obstacles=obstacles)
+                obstacles=obstacles, lod_files=lod_files)
 
 
-def output_paths(out: Path, name: str, formats: list, params: TreeGrowthProperties) -> list:
+def level_count(params: TreeGrowthProperties) -> int:
+    """How many levels of detail a tree of ``params`` has: LOD0 to LOD<lod>, then the
+    impostor (core/geometry/lod.py makes every level asked for)."""
+    return 1 + params.lod + bool(params.impostor)
+
+
+def check_lod_files(lod_files: str, params: TreeGrowthProperties, formats: list) -> None:
+    """--lod-files per-level needs trees with levels, a format that can hold one level,
+    and no grove written one file per tree (whose files are already one per tree)."""
+    from ..core.grove import is_grove
+    if lod_files == "one":
+        return
+    if level_count(params) < 2:
+        raise UsageError("--lod-files per-level: the trees have one level of detail; add "
+                         "some with --lod N or --set impostor=true")
+    if not any(fmt in LEVEL_FORMATS for fmt in formats):
+        raise UsageError(f"--lod-files per-level: none of the formats "
+                         f"({', '.join(formats)}) is written per level; use "
+                         f"{', '.join(LEVEL_FORMATS)}")
+    if is_grove(params) and params.grove_files == "per_tree":
+        raise UsageError("--lod-files per-level cannot be combined with grove_files "
+                         "per_tree; write the grove as one file (grove_files=one)")
+
+
+def level_paths(out: Path, name: str, formats: list, params: TreeGrowthProperties) -> dict:
+    """{(format, level): path} of the files ``--lod-files per-level`` writes:
+    ``<name>_LOD<level>.<fmt>`` for every level and every format of LEVEL_FORMATS."""
+    return {(fmt, level): out / level_file_name(name, level, fmt)
+            for fmt in formats if fmt in LEVEL_FORMATS
+            for level in range(level_count(params))}
+
+
+def output_paths(out: Path, name: str, formats: list, params: TreeGrowthProperties,
+                 levels: dict | None = None) -> list:
     """[(format, path)] of one task: ``<name>.<fmt>``, or for a grove exported one file per
-    tree ``<name>_<i>.<fmt>``, i from 1."""
+    tree ``<name>_<i>.<fmt>``, i from 1; a format in ``levels`` (level_paths) its files
+    per level instead."""
     from ..core.grove import grove_places, is_grove
+    if levels:
+        return [(fmt, levels[fmt, level]) if (fmt, level) in levels else (fmt, path)
+                for fmt, path in output_paths(out, name, formats, params)
+                for level in (range(level_count(params)) if (fmt, 0) in levels else [0])]
     if is_grove(params) and params.grove_files == "per_tree":
         count = len(grove_places(params))
         return [(fmt, out / f"{name}_{i}.{fmt}") for fmt in formats

@@ -24,7 +24,8 @@ def task(tree: Tree, plan: Plan) -> dict:
             "params": tree.params.to_dict(), "force": plan.force, "verbose": plan.verbose,
             "outputs": [(fmt, str(path)) for fmt, path in tree.outputs],
             "record": records.make_record(tree.params, plan.generator),
-            "obstacles": list(plan.obstacles)}
+            "obstacles": list(plan.obstacles),
+            "levels": {str(path): level for path, level in tree.levels.items()}}
 
 
 def header(tree: Tree, plan: Plan) -> dict:

@@ -80,9 +80,38 @@ window.addEventListener('resize', () => {
   renderer.setSize(window.innerWidth, window.innerHeight, false);
 });
 
+// MSFT_lod (formats/gltf_lod.py): the lighter levels hang on Tree_LOD0 as the extension's
+// node ids, outside the scene, so a plain GLTFLoader (three.js ignores MSFT_lod) loads LOD0
+// alone. This plugin loads them too, as LOD0's siblings, for the level switch below.
+class MsftLodLevels {
+  constructor(parser) { this.parser = parser; this.name = 'MSFT_lod'; }
+
+  async afterRoot(result) {
+    const nodes = this.parser.json.nodes || [];
+    for (let i = 0; i < nodes.length; i++) {
+      const ids = nodes[i].extensions?.MSFT_lod?.ids;
+      if (!ids) continue;
+      const top = await this.parser.getDependency('node', i);
+      for (const id of ids) {
+        (top.parent || result.scene).add(await this.parser.getDependency('node', id));
+      }
+    }
+  }
+}
+
+// What a viewer without MSFT_lod shows: the levels (objects named Tree_LOD<n>) a plain
+// GLTFLoader puts in the scene (for the checks).
+async function plainLevelNames(url) {
+  const plain = await new GLTFLoader().loadAsync(url);
+  const names = [];
+  plain.scene.traverse((o) => { if (/^Tree_LOD\d+$/.test(o.name)) names.push(o.name); });
+  return names.sort();
+}
+
 let gltf;
 try {
-  gltf = await new GLTFLoader().loadAsync(config.model);
+  gltf = await new GLTFLoader().register((parser) => new MsftLodLevels(parser))
+    .loadAsync(config.model);
 } catch (err) {
   say(`could not load ${config.name}: ${err.message || err}`, true);
   if (config.check) await postReport({ loaded: false, errors: [`load: ${err.message || err}`] });
@@ -392,6 +421,7 @@ async function runChecks() {
                    renderer: info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : null };
   report.canvas = [gl.drawingBufferWidth, gl.drawingBufferHeight];
   report.file_skins = (gltf.parser.json.skins || []).map((s) => s.joints.length);
+  report.plain_loader_levels = await plainLevelNames(config.model);
   report.skinned_meshes = [];
   tree.traverse((o) => {
     if (o.isSkinnedMesh) report.skinned_meshes.push({ name: o.name,

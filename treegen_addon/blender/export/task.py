@@ -54,7 +54,8 @@ def captured_output(enabled: bool = True):
 def run_task(task: dict) -> dict:
     """Build one tree and write its outputs. ``task``: index, name, preset, seed, params
     (a to_dict() of the parameters), outputs [(format, final path)], force, verbose,
-    record (what every file records it was made from; optional).
+    record (what every file records it was made from; optional), levels ({final path:
+    level of detail} of the files that hold one level alone; optional).
     Never raises for a failure of this tree: the result says what happened (``error``, one
     line; ``detail``, the traceback; ``stops_batch`` when every later tree would fail too)."""
     started = time.perf_counter()
@@ -64,12 +65,14 @@ def run_task(task: dict) -> dict:
         try:
             params = TreeGrowthProperties.from_dict(task["params"])
             obstacles = read_obstacles(task["obstacles"]) if task.get("obstacles") else None
+            levels = task.get("levels", {})
             for outputs, arm_ob, counts in _scenes(task, params, obstacles):
                 result.setdefault("counts", counts)
                 for fmt, final in outputs:
                     result["files"].append(write_output(fmt, Path(final), arm_ob,
                                                         force=task["force"],
-                                                        record=task.get("record")))
+                                                        record=task.get("record"),
+                                                        level=levels.get(final)))
             fmt = final = None
         except Exception as err:  # one tree failing must not stop the batch (see failures)
             failure = failures.describe(err, writing=final, writer=fmt)

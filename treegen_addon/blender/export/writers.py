@@ -16,9 +16,10 @@ from pathlib import Path
 
 import bpy
 
-from ...formats import failures, gltf_json, gltf_physics, records
+from ...formats import failures, gltf_json, gltf_lod, gltf_physics, records
 from .. import clip_tracks, collision
 from ..materials import fbx_opacity_links
+from .levels import levels_by_tree, only_level
 from .options import fbx_options, gltf_options
 from .usd import write_usd
 
@@ -58,26 +59,33 @@ def _gltf_embedded_allowed():
         prefs.allow_embedded_format = old
 
 
-def write_gltf(path: Path, fmt: str, arm_ob) -> None:
-    """The tree as glTF. A rig with only TreeGen's clips (axis-angle wind: one angle curve
+def write_gltf(path: Path, fmt: str, arm_ob, level: int | None = None) -> None:
+    """The tree as glTF (with ``level``: that level of detail alone, see levels.py). A
+    rig with only TreeGen's clips (axis-angle wind: one angle curve
     per bone; Grow: uniform scale keys; the first clip active, the others on TreeGen's
     muted NLA tracks) is exported without animation and gets its clips from ``gltf_clip``,
     one named animation each - quaternion keys at TreeGen's key times; Blender's exporter
     would sample axis-angle bones every frame. Anything else (a rig the user keyed
     further, for instance) goes through Blender's exporter with animation, sampled every
     frame when a pose bone is not in quaternion mode: unsampled, the exporter turns an
-    angle-only axis-angle curve into wrong rotations (measured: 0.5 off)."""
+    angle-only axis-angle curve into wrong rotations (measured: 0.5 off). A file of every
+    level gets them as MSFT_lod on LOD0 (formats/gltf_lod.py), so that a viewer without
+    the extension shows the full-detail tree alone."""
     from ...formats import gltf_clip, gltf_tangents
     clips = clip_tracks.export_clips(arm_ob) if not _other_animation(arm_ob) else None
     options = gltf_options(fmt)
-    capsules = collision.capsules_in_tree_space(arm_ob)
+    # The capsules belong to the full-detail mesh: a per-level file has them with LOD0.
+    capsules = collision.capsules_in_tree_space(arm_ob) if not level else []
+    if level is not None:
+        options["use_selection"] = True
     if capsules:    # render-hidden: kept out as meshes, added as OMI physics shapes below
         options["use_renderable"] = True
     if clips is not None:
         options["export_animations"] = False
     elif any(b.rotation_mode != 'QUATERNION' for b in arm_ob.pose.bones):
         options["export_force_sampling"] = True
-    with _clips_renamed(arm_ob), _gltf_embedded_allowed():
+    with (_clips_renamed(arm_ob), _gltf_embedded_allowed(),
+          only_level(level) if level is not None else contextlib.nullcontext()):
         result = bpy.ops.export_scene.gltf(filepath=str(path), **options)
     _check(result, "glTF exporter")
     # MikkTSpace leaves a zero tangent where a branch tip's UVs collapse (a validator error).
@@ -90,6 +98,9 @@ def write_gltf(path: Path, fmt: str, arm_ob) -> None:
         gltf_json.edit(path, fmt, gltf_json.hoist_skinned_meshes)
     if capsules:
         gltf_json.edit(path, fmt, lambda doc: gltf_physics.add_capsules(doc, capsules))
+    trees = levels_by_tree() if level is None else []
+    if any(len(levels) > 1 for levels in trees):
+        gltf_json.edit(path, fmt, lambda doc: gltf_lod.add_msft_lod(doc, trees))
 
 
 @contextlib.contextmanager
@@ -150,10 +161,15 @@ def _packed_images_with_file_names():
             image.filepath_raw = ""
 
 
-def write_fbx(path: Path, fmt: str, arm_ob) -> None:
+def write_fbx(path: Path, fmt: str, arm_ob, level: int | None = None) -> None:
+    """The tree as FBX (with ``level``: that level of detail alone, see levels.py)."""
+    options = fbx_options()
+    if level is not None:
+        options["use_selection"] = True
     with (_clips_renamed(arm_ob), _fbx_fixed_time(),
-          _packed_images_with_file_names(), fbx_opacity_links()):
-        result = bpy.ops.export_scene.fbx(filepath=str(path), **fbx_options())
+          _packed_images_with_file_names(), fbx_opacity_links(),
+          only_level(level) if level is not None else contextlib.nullcontext()):
+        result = bpy.ops.export_scene.fbx(filepath=str(path), **options)
     _check(result, "FBX exporter")
 
 
@@ -187,14 +203,18 @@ def temp_path(final: Path, fmt: str) -> Path:
 
 
 def write_output(fmt: str, final: Path, arm_ob, *, force: bool,
-                 record: dict | None = None) -> dict:
+                 record: dict | None = None, level: int | None = None) -> dict:
     """Export one format to a temporary name and rename it over ``final``, with ``record``
     (what the file was made from, see formats/records.py) inside a glTF file before the rename or
-    in a sidecar after it. Returns the file's manifest entry (status written / skipped)."""
+    in a sidecar after it; with ``level``, that level of detail alone. Returns the file's
+    manifest entry (status written / skipped)."""
     tmp = temp_path(final, fmt)
     started = time.perf_counter()
     try:
-        WRITERS[fmt](tmp, fmt, arm_ob)
+        if level is None:
+            WRITERS[fmt](tmp, fmt, arm_ob)
+        else:
+            WRITERS[fmt](tmp, fmt, arm_ob, level=level)
         if not tmp.is_file():
             raise RuntimeError(f"the {fmt} exporter wrote no file")
         if record is not None and fmt in records.EMBEDDED:
