@@ -100,6 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
                           "MSFT_lod, so plain viewers show LOD0 alone) or one file "
                           "'per-level', NAME_LOD0.glb, NAME_LOD1.glb, ... (glb, gltf and "
                           "fbx; the other formats keep one file)")
+    gen.add_argument("--asset-library", metavar="DIR", default=None, dest="asset_library",
+                     help="also write each tree into the Blender asset library DIR "
+                          "(created if missing): NAME.blend with the tree's collection "
+                          "marked as an asset (tags, a rendered preview) in the catalog "
+                          "TreeGen/<preset>, merged into DIR/blender_assets.cats.txt")
     gen.add_argument("--obstacles", metavar="FILES", default=None,
                      help="comma-separated mesh files (.obj, .stl, .glb, .gltf) the trees "
                           "grow around, placed as the files say with the tree at the origin")

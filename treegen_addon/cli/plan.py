@@ -10,8 +10,8 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..formats import presets, records
-from ..formats.tree_task import LEVEL_FORMATS, level_file_name
+from ..formats import asset_catalogs, presets, records
+from ..formats.tree_task import ASSET_OUTPUT, LEVEL_FORMATS, level_file_name
 from ..core.params import ParameterError, TreeGrowthProperties, field_infos, field_kind
 from .common import (DEFAULT_FORMATS, DEFAULT_PRESET_LABEL, FIELD_OPTIONS, FORMATS,
                      IMAGE_SUFFIX, MAX_PARAMS_BYTES, MAX_TREES, NAME_FIELDS, SWITCH_OPTIONS,
@@ -58,6 +58,8 @@ class Plan:
     cluster: str | None = None     # --cluster: a Dask scheduler's address, or local:N
     obstacles: list = dataclasses.field(default_factory=list)   # --obstacles: checked paths
     lod_files: str = "one"         # --lod-files: "one" file, or one file "per-level"
+    asset_library: Path | None = None   # --asset-library: the folder of the asset files
+    catalog: tuple | None = None   # and the species' catalog (UUID, path, simple name)
 
 
 def load_base(args) -> tuple[TreeGrowthProperties, str, str | None]:
@@ -214,19 +216,38 @@ def _probe_writable(folder: Path, what: str) -> None:
     os.unlink(probe)
 
 
-def check_out_dir(out: Path) -> None:
+def check_out_dir(out: Path, what: str = "--out") -> None:
     """Raise UsageError unless ``out`` is (or can be made as) a writable folder; nothing is
     created here (the folder is made just before the first tree)."""
     if out.exists():
         if not out.is_dir():
-            raise UsageError(f"--out: {str(out)!r} exists and is not a folder")
-        _probe_writable(out, "--out")
+            raise UsageError(f"{what}: {str(out)!r} exists and is not a folder")
+        _probe_writable(out, what)
         return
     ancestor = _nearest_existing(out.parent if out.parent != out else out)
     if not ancestor.is_dir():
-        raise UsageError(f"--out: cannot create {str(out)!r}: {str(ancestor)!r} is not a "
+        raise UsageError(f"{what}: cannot create {str(out)!r}: {str(ancestor)!r} is not a "
                          "folder")
-    _probe_writable(ancestor, "--out")
+    _probe_writable(ancestor, what)
+
+
+def check_asset_library(folder: Path, label: str) -> tuple:
+    """--asset-library: a writable folder (or one that can be made) whose catalog file, if
+    it has one, TreeGen can merge into; the species' catalog (UUID, path, simple name)."""
+    check_out_dir(folder, "--asset-library")
+    try:
+        asset_catalogs.read(folder / asset_catalogs.FILE_NAME)
+    except asset_catalogs.CatalogError as err:
+        raise UsageError(f"--asset-library: {err}; fix or move the file (TreeGen merges "
+                         "its catalogs into it and will not overwrite it)") from None
+    return asset_catalogs.species_catalog(label)
+
+
+def asset_paths(folder: Path, name: str, params: TreeGrowthProperties) -> list:
+    """[("asset", path)] of one task: the .blend file(s) in the asset library, named as the
+    other outputs (a grove written per tree: one per tree)."""
+    return [(fmt, path.with_suffix(".blend"))
+            for fmt, path in output_paths(folder, name, [ASSET_OUTPUT], params)]
 
 
 def check_manifest_path(manifest: Path) -> None:
@@ -258,6 +279,9 @@ def make_plan(args) -> Plan:
     check_lod_files(lod_files, params, formats)
     out = Path(args.out).expanduser()
     check_out_dir(out)
+    library = getattr(args, "asset_library", None)
+    library = Path(library).expanduser() if library is not None else None
+    catalog = check_asset_library(library, label) if library is not None else None
     manifest = Path(args.manifest).expanduser() if args.manifest else None
     if manifest is not None:
         check_manifest_path(manifest)
@@ -287,7 +311,10 @@ def make_plan(args) -> Plan:
         tree_params = params.replace(seed=seed)
         outputs, kept, conflicts = [], [], []
         levels = level_paths(out, name, formats, tree_params) if lod_files != "one" else {}
-        for fmt, path in output_paths(out, name, formats, tree_params, levels):
+        paths = output_paths(out, name, formats, tree_params, levels)
+        if library is not None:    # last: the asset writer gathers the scene into a collection
+            paths += asset_paths(library, name, tree_params)
+        for fmt, path in paths:
             if path.exists() and path.is_dir():
                 raise UsageError(f"{str(path)!r} is a folder")
             if not path.exists() or args.force:
@@ -307,12 +334,15 @@ def make_plan(args) -> Plan:
     if manifest is not None and any(manifest.resolve() == p.resolve()
                                     for t in trees for p in _paths(t)):
         raise UsageError(f"--manifest {str(manifest)!r} is also an output file")
+    if library is not None:
+        check_asset_files_apart(trees)
     return Plan(label=label, source=source, formats=formats, out=out,
                 trees=trees, manifest=manifest, jobs=args.jobs, force=args.force,
                 quiet=args.quiet, verbose=args.verbose,
                 generator=f"TreeGen {treegen_version() or ''}".strip(), run=run,
                 carried=carried, only_missing=only_missing, cluster=args.cluster,
-                obstacles=obstacles, lod_files=lod_files)
+                obstacles=obstacles, lod_files=lod_files, asset_library=library,
+                catalog=catalog)
 
 
 def level_count(params: TreeGrowthProperties) -> int:
@@ -378,6 +408,18 @@ def check_obstacle_files(text: str | None) -> list:
     except ObstacleFileError as err:
         raise UsageError(str(err)) from None
     return [str(p.resolve()) for p in paths]
+
+
+def check_asset_files_apart(trees: list) -> None:
+    """An asset file must not be another output (--format blend into the same folder)."""
+    for tree in trees:
+        entries = tree.outputs + tree.kept + tree.conflicts
+        assets = {e[1].resolve() for e in entries if e[0] == ASSET_OUTPUT}
+        for entry in entries:
+            if entry[0] != ASSET_OUTPUT and entry[1].resolve() in assets:
+                raise UsageError(f"--asset-library: {str(entry[1])!r} would be both the "
+                                 f"{entry[0]} file and the asset file; choose another "
+                                 "--out or --asset-library")
 
 
 def _paths(tree: Tree) -> list:

@@ -94,6 +94,8 @@ def run_plan(plan: Plan, open_runner) -> tuple[list, bool, str | None]:
 
 
 def _run(plan: Plan, to_build: list, runner) -> tuple[list, bool, str | None]:
+    if plan.asset_library is not None:
+        _file_the_catalog(plan)
     plan.out.mkdir(parents=True, exist_ok=True)
     progress = Progress(len(plan.trees), len(to_build), plan.jobs, plan.quiet, plan.verbose)
     results = {}
@@ -118,6 +120,18 @@ def _run(plan: Plan, to_build: list, runner) -> tuple[list, bool, str | None]:
     finally:
         ctrl_c.restore()
     return [results[k] for k in sorted(results)], interrupted, ctrl_c.reason
+
+
+def _file_the_catalog(plan: Plan) -> None:
+    """The asset library's folder, and the species' catalog merged into its catalog file
+    (the user's catalogs kept), before the first asset refers to it."""
+    from ..formats import asset_catalogs
+    try:
+        plan.asset_library.mkdir(parents=True, exist_ok=True)
+        asset_catalogs.update(plan.asset_library, [plan.catalog])
+    except (OSError, asset_catalogs.CatalogError) as err:
+        raise UsageError(f"--asset-library: {str(plan.asset_library)!r}: "
+                         f"{getattr(err, 'strerror', None) or err}") from None
 
 
 class CtrlC:

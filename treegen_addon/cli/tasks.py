@@ -25,7 +25,9 @@ def task(tree: Tree, plan: Plan) -> dict:
             "outputs": [(fmt, str(path)) for fmt, path in tree.outputs],
             "record": records.make_record(tree.params, plan.generator),
             "obstacles": list(plan.obstacles),
-            "levels": {str(path): level for path, level in tree.levels.items()}}
+            "levels": {str(path): level for path, level in tree.levels.items()},
+            "asset": ({"species": plan.label, "catalog": list(plan.catalog)}
+                      if plan.catalog is not None else None)}
 
 
 def header(tree: Tree, plan: Plan) -> dict:

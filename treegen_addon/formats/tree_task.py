@@ -4,7 +4,9 @@ cross process boundaries as they are (spawned ``--jobs`` workers, Dask tasks).
 A task: ``index``, ``name``, ``preset``, ``seed``, ``params`` (a ``to_dict()`` of the
 parameters), ``outputs`` ([format, final path] pairs, the formats of ``FORMATS``),
 ``force``, ``verbose``, ``record`` (what every file records it was made from) and
-``levels`` (``--lod-files per-level``: {final path: level of detail it holds}). A result
+``levels`` (``--lod-files per-level``: {final path: level of detail it holds}) and
+``asset`` (``--asset-library``: {species, catalog} of the "asset" output, a .blend in the
+library). A result
 starts with the task's header (:func:`result_header`), then ``files`` (one manifest entry
 per file) and ``status`` (``written``, ``skipped``, ``failed`` or ``conflict``); a failed
 one has ``error`` (one line), ``detail`` and ``log_tail``.
@@ -14,6 +16,8 @@ from __future__ import annotations
 
 # What `treegen generate --format` offers; blender/export/writers.py has a writer for each.
 FORMATS = ("glb", "gltf", "fbx", "blend", "usd", "usda", "usdc")
+# The output `--asset-library DIR` adds: DIR/<name>.blend, the tree marked as an asset.
+ASSET_OUTPUT = "asset"
 HEADER = ("index", "name", "preset", "seed", "params")
 
 

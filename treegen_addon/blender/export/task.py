@@ -55,7 +55,8 @@ def run_task(task: dict) -> dict:
     """Build one tree and write its outputs. ``task``: index, name, preset, seed, params
     (a to_dict() of the parameters), outputs [(format, final path)], force, verbose,
     record (what every file records it was made from; optional), levels ({final path:
-    level of detail} of the files that hold one level alone; optional).
+    level of detail} of the files that hold one level alone; optional), asset ({species,
+    catalog} for the "asset" output of --asset-library; optional).
     Never raises for a failure of this tree: the result says what happened (``error``, one
     line; ``detail``, the traceback; ``stops_batch`` when every later tree would fail too)."""
     started = time.perf_counter()
@@ -72,7 +73,8 @@ def run_task(task: dict) -> dict:
                     result["files"].append(write_output(fmt, Path(final), arm_ob,
                                                         force=task["force"],
                                                         record=task.get("record"),
-                                                        level=levels.get(final)))
+                                                        level=levels.get(final),
+                                                        asset=task.get("asset")))
             fmt = final = None
         except Exception as err:  # one tree failing must not stop the batch (see failures)
             failure = failures.describe(err, writing=final, writer=fmt)

@@ -182,13 +182,25 @@ def write_blend(path: Path, fmt: str, arm_ob) -> None:
     _check(result, "save_as_mainfile")
 
 
+def write_asset(path: Path, fmt: str, arm_ob, *, name: str, species: str,
+                catalog: list) -> None:
+    """The export scene as an asset file (``--asset-library``): the tree's objects in one
+    collection ``name``, marked as an asset with its tags, catalog and a rendered preview
+    (blender/asset.py), saved as a copy (compressed)."""
+    from .. import asset
+    coll = asset.collect_scene(bpy.context.scene, name)
+    asset.mark(coll, arm_ob, species=species, catalog=tuple(catalog))
+    asset.set_preview(coll, asset.render_preview(coll, arm_ob))
+    write_blend(path, fmt, arm_ob)
+
+
 def _check(result, what: str) -> None:
     if 'FINISHED' not in result:
         raise RuntimeError(f"{what} returned {sorted(result)}")
 
 
 WRITERS = {"glb": write_gltf, "gltf": write_gltf, "fbx": write_fbx, "blend": write_blend,
-           "usd": write_usd, "usda": write_usd, "usdc": write_usd}
+           "usd": write_usd, "usda": write_usd, "usdc": write_usd, "asset": write_asset}
 
 
 def temp_path(final: Path, fmt: str) -> Path:
@@ -203,18 +215,22 @@ def temp_path(final: Path, fmt: str) -> Path:
 
 
 def write_output(fmt: str, final: Path, arm_ob, *, force: bool,
-                 record: dict | None = None, level: int | None = None) -> dict:
+                 record: dict | None = None, level: int | None = None,
+                 asset: dict | None = None) -> dict:
     """Export one format to a temporary name and rename it over ``final``, with ``record``
     (what the file was made from, see formats/records.py) inside a glTF file before the rename or
-    in a sidecar after it; with ``level``, that level of detail alone. Returns the file's
-    manifest entry (status written / skipped)."""
+    in a sidecar after it; with ``level``, that level of detail alone; ``asset`` (species,
+    catalog) for the "asset" writer. Returns the file's manifest entry (status written /
+    skipped)."""
     tmp = temp_path(final, fmt)
     started = time.perf_counter()
     try:
-        if level is None:
-            WRITERS[fmt](tmp, fmt, arm_ob)
-        else:
+        if level is not None:
             WRITERS[fmt](tmp, fmt, arm_ob, level=level)
+        elif fmt == "asset":
+            WRITERS[fmt](tmp, fmt, arm_ob, name=final.stem, **asset)
+        else:
+            WRITERS[fmt](tmp, fmt, arm_ob)
         if not tmp.is_file():
             raise RuntimeError(f"the {fmt} exporter wrote no file")
         if record is not None and fmt in records.EMBEDDED:
