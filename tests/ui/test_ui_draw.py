@@ -93,7 +93,8 @@ def test_n_panel_draws_the_active_tree(scene):
     ops = {name for kind, name in log if kind == "operator"}
     assert {"object.treegen_regenerate", "object.treegen_new_seed",
             "object.treegen_convert_plain", "object.treegen_load_preset",
-            "object.treegen_save_preset", "object.treegen_delete_preset"} <= ops
+            "object.treegen_save_preset", "object.treegen_delete_preset",
+            "object.treegen_mark_asset"} <= ops
     labels = [text for kind, text in log if kind == "label"]
     stats = bpy.context.active_object.treegen.stats()
     assert f"Bones: {stats['bones']}" in labels

@@ -1,5 +1,5 @@
 """Operators: Add > Tree (with its redo panel), Regenerate, New Seed, Convert to Plain Rig,
-and the preset actions of the N-panel."""
+Mark as Asset, and the preset actions of the N-panel."""
 
 from __future__ import annotations
 
@@ -7,9 +7,11 @@ import random
 
 import bpy
 
-from ..blender import build, clip_tracks, render_settings
+from pathlib import Path
+
+from ..blender import asset, build, clip_tracks, render_settings
 from ..blender.render_settings import raised_text
-from ..formats import presets
+from ..formats import asset_catalogs, presets
 from ..blender.properties import (parameter_annotations, params_from, params_into,
                                   updates_muted)
 from ..core.params import SECTIONS, field_infos
@@ -207,6 +209,57 @@ class OBJECT_OT_treegen_convert(_ActiveTreeOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+class OBJECT_OT_treegen_mark_asset(_ActiveTreeOperator, bpy.types.Operator):
+    """Mark the active tree as an asset for the Asset Browser: a collection of its objects
+    with tags (species, seed, bones, triangles), the species' catalog and a rendered
+    preview"""
+
+    bl_idname = "object.treegen_mark_asset"
+    bl_label = "Mark as Asset"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    species: bpy.props.StringProperty(
+        name="Species", default="",
+        description="Tag and catalog (TreeGen/<species>) of the asset; empty: the tree's "
+                    "name")
+
+    def execute(self, context):
+        arm_ob = context.active_object
+        species = self.species.strip() or arm_ob.name
+        catalog = asset_catalogs.species_catalog(species)
+        existing = {c.as_pointer() for c in bpy.data.collections}
+        coll = asset.collection_for(arm_ob)
+        try:
+            pixels = asset.render_preview(coll, arm_ob)
+        except RuntimeError as err:    # the render failed: the file stays as it was
+            if coll.as_pointer() not in existing:
+                bpy.data.collections.remove(coll)
+            self.report({'ERROR'}, f"No asset made: the preview render failed: {err}")
+            return {'CANCELLED'}
+        asset.mark(coll, arm_ob, species=species, catalog=catalog)
+        asset.set_preview(coll, pixels)
+        self.report({'INFO'}, f"{coll.name} marked as an asset; "
+                    + file_catalog(context, catalog))
+        return {'FINISHED'}
+
+
+def file_catalog(context, catalog) -> str:
+    """File the species' catalog in the asset library this .blend is saved in (its
+    blender_assets.cats.txt, merged); what happened, for the report."""
+    if not bpy.data.filepath:
+        return "save the file in an asset library folder to browse it there"
+    here = Path(bpy.path.abspath(bpy.data.filepath)).resolve()
+    for library in context.preferences.filepaths.asset_libraries:
+        root = Path(bpy.path.abspath(library.path)).resolve()
+        if root in here.parents:
+            try:
+                asset_catalogs.update(root, [catalog])
+            except (OSError, asset_catalogs.CatalogError) as err:
+                return f"its catalog {catalog[1]} was not filed: {err}"
+            return f"catalog {catalog[1]} in the asset library {library.name}"
+    return "this file is in no asset library of the Preferences"
+
+
 class OBJECT_OT_treegen_set_clip(_ActiveTreeOperator, bpy.types.Operator):
     """Make this clip the tree's active action; the one playing before goes to a muted NLA
     track of its own"""
@@ -360,6 +413,7 @@ classes = (
     OBJECT_OT_treegen_fit_render_settings,
     OBJECT_OT_treegen_new_seed,
     OBJECT_OT_treegen_convert,
+    OBJECT_OT_treegen_mark_asset,
     OBJECT_OT_treegen_set_clip,
     OBJECT_OT_treegen_load_preset,
     OBJECT_OT_treegen_save_preset,

@@ -52,6 +52,7 @@ class VIEW3D_PT_treegen(bpy.types.Panel):
         draw_parameter_sections(layout, settings, "treegen_panel")
         self._draw_surroundings(layout, context)
         layout.separator()
+        layout.operator("object.treegen_mark_asset", icon='ASSET_MANAGER')
         layout.operator("object.treegen_convert_plain", icon='ARMATURE_DATA')
 
     @staticmethod
