@@ -57,12 +57,13 @@ READ_ASSETS = r'''
         ev.to_mesh_clear()
         return co
     rest = positions(0)
+    adt = arm.animation_data
     out = {"listed": listed, "name": coll.name, "tags": [t.name for t in data.tags],
            "catalog": data.catalog_id, "author": data.author,
            "preview": list(preview.image_size), "preview_std": float(px[:, :3].std()),
            "preview_alpha": float(px[:, 3].min()),
            "objects": sorted(o.name for o in coll.all_objects),
-           "action": arm.animation_data.action.name if arm.animation_data and arm.animation_data.action else None,
+           "action": adt.action.name if adt is not None and adt.action else None,
            "bones": len(arm.data.bones),
            "moved_at_6": float(np.abs(positions(6) - rest).max()),
            "moved_at_0": float(np.abs(positions(0) - rest).max())}
@@ -72,7 +73,7 @@ READ_ASSETS = r'''
 
 
 def test_each_tree_is_an_asset_collection_with_tags_catalog_and_preview(library):
-    oak_like = asset_catalogs.species_catalog("lab_tree")
+    species = asset_catalogs.species_catalog("lab_tree")
     counts = {t["seed"]: t["counts"] for t in library["manifest"]["trees"]}
     for seed in (3, 4):
         got = blender_child(READ_ASSETS, library["lib"] / f"lab_tree_{seed}.blend")
@@ -83,7 +84,7 @@ def test_each_tree_is_an_asset_collection_with_tags_catalog_and_preview(library)
                                f"{counts[seed]['armature_bones']} bones",
                                f"{counts[seed]['triangles']} triangles"]
         assert got["bones"] == counts[seed]["armature_bones"]
-        assert got["catalog"] == oak_like[0] and got["author"] == "TreeGen"
+        assert got["catalog"] == species[0] and got["author"] == "TreeGen"
         assert "Tree" in got["objects"] and "Tree_Mesh" in got["objects"]
         assert any(n.startswith("UCP_") for n in got["objects"])    # the capsules too
         assert got["preview"] == [128, 128]

@@ -19,8 +19,9 @@ EXTENSION = "MSFT_lod"
 COVERAGE_KEY = "MSFT_screencoverage"
 # The screen coverage (0..1, the share of the screen the tree covers, as Babylon.js
 # measures it) from which the full-detail tree is shown; each lighter level takes over
-# where it spends as many triangles per covered screen as LOD0 does at its threshold (its coverage is LOD0's scaled by its share of LOD0's triangles), so the impostor's
-# few triangles make it the level for everything smaller than a few pixels.
+# where it spends as many triangles per covered screen as LOD0 does at its threshold (its
+# coverage is LOD0's scaled by its share of LOD0's triangles), so the impostor's few
+# triangles make it the level for everything smaller than a few pixels.
 LOD0_COVERAGE = 0.25
 
 
