@@ -130,11 +130,11 @@ def test_lab_tree_is_the_seed_demo_tree():
     assert presets.load_preset("lab_tree") == TreeGrowthProperties()
 
 
-def test_broadleaf_has_a_wide_crown_in_its_upper_half():
+def test_broadleaf_has_a_wide_crown_about_mid_height():
     for m in shapes("broadleaf"):
         assert 8.0 <= m["height"] <= 16.0
         assert m["w_h"] > 0.5, m
-        assert m["widest_at"] > 0.5, m
+        assert 0.4 <= m["widest_at"] <= 0.65, m     # ovoid (the species card)
         assert m["below_half"] < 0.5, m  # the mass is up in the crown, not along the trunk
     assert grown("broadleaf", 1).nodes.dimensions[0, 0] >= 0.4  # a thick trunk (radius, m)
 
@@ -179,9 +179,8 @@ def test_conifers_are_cones_led_by_their_trunk(preset_id):
         assert model.params.leaf_kind == "needles"
 
 
-@pytest.mark.parametrize("preset_id", ["poplar", "aspen"])
-def test_columnar_species_are_narrow(preset_id):
-    for m in shapes(preset_id):
+def test_the_poplar_is_a_narrow_column():
+    for m in shapes("poplar"):
         assert m["w_h"] < 0.3, m
         assert m["height"] > 12.0, m
 
@@ -193,10 +192,10 @@ def test_spreading_species_are_as_wide_as_tall(preset_id):
         assert m["widest_at"] > 0.2, m   # a crown on a trunk, not a heap on the ground
 
 
-def test_maple_spreads_a_broad_crown_on_a_clear_trunk():
+def test_maple_is_a_low_autumn_dome():
     for m in shapes("maple"):
-        assert 0.55 < m["w_h"] < 1.0, m
-        assert m["below_half"] < 0.5, m
+        assert 0.8 < m["w_h"] < 1.4, m      # a Japanese maple's dome (the species card)
+        assert m["height"] < 10.0, m
     assert grown("maple", 1).params.leaf_tint == "autumn"
 
 

@@ -11,6 +11,12 @@ Blender.
   widest.
 - ``hanging_share``: the share of leaf vertices lower than the node their frond grew from
   by at least 5 % of the tree's height: foliage that hangs from its limb.
+- ``drooping_share``: the share of leaf vertices lower than their frond's node at all
+  (by 2 cm): twigs that arch over and hang (a birch's), against twigs held up (an aspen's).
+- ``strand_verticality``: for the points of the twigs (bark vertices made for a frond) more
+  than 0.3 m from their frond's node, the mean downward component of the direction from the
+  node to the point: 1 for strands hanging plumb (a willow's), 0 level, below 0 rising
+  (0 without twigs).
 - ``tip_share``: per leaf vertex, where its frond sits along its branch (0 at the branch's
   base, 1 at its tip); the share of leaf vertices on the outer fifth of their branch
   (needles in tufts at the shoot ends, a bare inner crown).
@@ -33,6 +39,8 @@ from treegen_addon.core.geometry.skeleton import node_arc
 LEAVES = 1
 LOW_QUANTILE = 0.02
 HANG_DROP = 0.05
+DROOP_DROP = 0.02
+STRAND_REACH = 0.3
 TIP_ZONE = 0.8
 BANDS = 10
 
@@ -44,6 +52,8 @@ class Traits:
     crown_base: float
     widest_at: float
     hanging_share: float
+    drooping_share: float
+    strand_verticality: float
     tip_share: float
     leader_reaches_top: bool
     stems_at_base: int
@@ -52,6 +62,7 @@ class Traits:
     def row(self) -> str:
         return (f"H {self.height:5.1f} m  W/H {self.wh:4.2f}  crown from {self.crown_base:4.2f}"
                 f"  widest at {self.widest_at:4.2f}  hanging {self.hanging_share:4.2f}"
+                f"  droop {self.drooping_share:4.2f}  plumb {self.strand_verticality:4.2f}"
                 f"  tips {self.tip_share:4.2f}  leader {'yes' if self.leader_reaches_top else 'no '}"
                 f"  stems {self.stems_at_base}")
 
@@ -74,14 +85,16 @@ def measure(model) -> Traits:
     width = float(np.mean(pos[:, :2].max(0) - pos[:, :2].min(0)))
     leaf_ids = _leaf_vertex_ids(model)
     leaf = pos[leaf_ids]
+    strands = _strand_verticality(model)
     if len(leaf) == 0:
-        crown_base = widest_at = hanging = tips = 0.0
+        crown_base = widest_at = hanging = drooping = tips = 0.0
     else:
         crown_base = float(np.quantile(leaf[:, 2], LOW_QUANTILE)) / height
         widest_at = _widest_band(leaf, height)
         frond = mesh.vertex_node[leaf_ids]
         below = leaf[:, 2] < nodes.position[frond, 2] - HANG_DROP * height
         hanging = float(below.mean())
+        drooping = float((leaf[:, 2] < nodes.position[frond, 2] - DROOP_DROP).mean())
         arc, length = node_arc(nodes)
         on_branch = nodes.parent[frond]                 # the node the frond hangs from
         along = arc[on_branch] / np.maximum(length[on_branch], 1e-9)
@@ -89,8 +102,21 @@ def measure(model) -> Traits:
     trunk = (nodes.branch == 0) & (nodes.type != FROND)
     leader = bool(nodes.position[trunk, 2].max() >= 0.9 * height) if trunk.any() else False
     starts = (nodes.type == BEGIN) & (nodes.order <= 1) & (nodes.position[:, 2] < 0.1 * height)
-    return Traits(height, width / height, crown_base, widest_at, hanging, tips, leader,
-                  int(starts.sum()), len(leaf))
+    return Traits(height, width / height, crown_base, widest_at, hanging, drooping, strands,
+                  tips, leader, int(starts.sum()), len(leaf))
+
+
+def _strand_verticality(model) -> float:
+    mesh, nodes = model.mesh, model.nodes
+    bark = np.ones(mesh.vertex_count, bool)
+    bark[np.unique(mesh.triangles[mesh.material_index == LEAVES])] = False
+    twig = bark & (nodes.type[mesh.vertex_node] == FROND)
+    rel = mesh.positions[twig].astype(np.float64) - nodes.position[mesh.vertex_node[twig]]
+    dist = np.linalg.norm(rel, axis=1)
+    far = dist > STRAND_REACH
+    if not far.any():
+        return 0.0
+    return float(np.mean(-rel[far, 2] / dist[far]))
 
 
 def _widest_band(leaf: np.ndarray, height: float) -> float:
