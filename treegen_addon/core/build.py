@@ -9,6 +9,7 @@ from .geometry.lod import build_lods
 from .geometry.mesh import build_mesh
 from .geometry.skeleton import build_skeleton
 from .geometry.skin import with_smooth_joints
+from .growth.obstacles import Obstacles
 from .growth.surroundings import Placed, affects, settle
 from .growth.virtual_tree import grow
 from .model import FROND, TreeModel, WindKeys
@@ -32,16 +33,19 @@ def build_tree(params: TreeGrowthProperties, obstacles=None) -> TreeModel:
     if affects(used, obstacles):
         grown, extra = settle([Placed(used, nodes)], obstacles)
         nodes, branches = grown[0]
-    return finish_tree(used, nodes, branches, started, extra)
+    return finish_tree(used, nodes, branches, started, extra, obstacles)
 
 
 def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
-                extra: dict | None = None) -> TreeModel:
-    """Skeleton, mesh, levels of detail and wind of grown nodes."""
+                extra: dict | None = None, obstacles=None) -> TreeModel:
+    """Skeleton, mesh, levels of detail and wind of grown nodes. ``obstacles``: triangles
+    (T, 3, 3) in tree space the mesh is kept out of, or None."""
     seed = used.seed
+    clear = Obstacles(obstacles) if obstacles is not None and len(obstacles) else None
     bones, governing = build_skeleton(nodes, used.bone_resolution, used.max_bones)
-    mesh = build_mesh(nodes, governing, used, len(branches.begin))
-    lods = build_lods(nodes, governing, used, len(branches.begin), mesh) if used.lod else []
+    mesh = build_mesh(nodes, governing, used, len(branches.begin), obstacles=clear)
+    lods = (build_lods(nodes, governing, used, len(branches.begin), mesh, clear)
+            if used.lod else [])
     if used.shader_wind:
         with_vertex_wind([mesh] + lods, nodes, used.max_iteration_count)
     if used.smooth_joints > 0:

@@ -12,6 +12,8 @@ import dataclasses
 import random
 import time
 
+import numpy as np
+
 from .build import finish_tree
 from .growth.surroundings import Placed, settle
 from .growth.virtual_tree import grow
@@ -61,5 +63,6 @@ def build_grove(params: TreeGrowthProperties, obstacles=None) -> list[tuple]:
     for member, (nodes, branches), place in zip(members, grown, places):
         extra = dict(stats, grove_index=len(out), grove_trees=len(places),
                      grove_place=list(place))
-        out.append((finish_tree(member, nodes, branches, started, extra), place))
+        local = None if obstacles is None else np.asarray(obstacles, float) - np.asarray(place)
+        out.append((finish_tree(member, nodes, branches, started, extra, local), place))
     return out

@@ -30,8 +30,9 @@ def detail_for(step: int, full_sides: int, root_radius: float) -> Detail:
     )
 
 
-def build_lods(nodes, governing, p, n_branches, base: MeshArrays) -> list[MeshArrays]:
-    """Levels 1..p.lod (level 0 is ``base``)."""
+def build_lods(nodes, governing, p, n_branches, base: MeshArrays,
+               obstacles=None) -> list[MeshArrays]:
+    """Levels 1..p.lod (level 0 is ``base``), kept out of ``obstacles`` as it is."""
     levels = []
     previous = base
     step = 0
@@ -41,7 +42,7 @@ def build_lods(nodes, governing, p, n_branches, base: MeshArrays) -> list[MeshAr
         while True:
             step += 1
             mesh = build_mesh(nodes, governing, p, n_branches,
-                              detail_for(step, full_sides, root_radius))
+                              detail_for(step, full_sides, root_radius), obstacles)
             if mesh.triangle_count <= TARGET_RATIO * previous.triangle_count or step >= MAX_STEPS:
                 break
         levels.append(mesh)

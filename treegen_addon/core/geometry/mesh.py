@@ -18,7 +18,7 @@ import numpy as np
 from ..growth.fronds import frond_sizes
 from ..model import BEGIN, END, FROND, SEGMENT, MeshArrays, Nodes
 from ..params import TreeGrowthProperties
-from . import foliage, leaf_outline, twigs
+from . import clearance, foliage, leaf_outline, twigs
 from .skeleton import chain_order
 
 FROND_VERTS = 16   # per leaf card of the chapter's full quads (cut-out cards: frond_layout)
@@ -107,22 +107,28 @@ FULL_DETAIL = Detail()
 
 
 def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
-               n_branches: int, detail: Detail = FULL_DETAIL) -> MeshArrays:
+               n_branches: int, detail: Detail = FULL_DETAIL, obstacles=None) -> MeshArrays:
+    """The mesh of ``nodes``. ``obstacles`` (growth.obstacles.Obstacles in tree space, or
+    None): bark, twigs and leaf cards are kept out of them (core/geometry/clearance.py)."""
     sides = detail.sides or p.branch_resolution - 1
     kind = nodes.type
     is_ring = _kept_rings(nodes, detail)
     is_frond = _kept_fronds(nodes, detail)
     ring_parent = _ring_parents(nodes, is_ring)
     kept_segment = (kind == SEGMENT) & is_ring
-    cards = p.leaf_cards
     layout = card_layout(p)
     use_twigs = twigs.enabled(p) and detail.twigs
-    frond_verts, frond_tris = (twigs.block_size(p, layout) if use_twigs
-                               else (layout.verts, layout.tri_count))
+    v_coord = _ring_v(nodes, p)
+    fronds = _frond_blocks(nodes, np.flatnonzero(is_frond), p, layout, v_coord, use_twigs)
+    if obstacles is not None:
+        fronds = clearance.fit_fronds(fronds, nodes, obstacles, p.obstacle_response)
+        is_frond = np.zeros(len(nodes), bool)
+        is_frond[fronds.uids] = True
+    frond_verts, frond_tris = fronds.verts, len(fronds.triangles)
     vert_count = np.where(is_ring, sides, 0) + np.where(kind == END, 1, 0)
-    vert_count += np.where(is_frond, frond_verts * cards, 0)
+    vert_count += np.where(is_frond, frond_verts, 0)
     face_count = np.where(kept_segment, 2 * sides, 0) + np.where(kind == END, sides, 0)
-    face_count += np.where(is_frond, frond_tris * cards, 0)
+    face_count += np.where(is_frond, frond_tris, 0)
 
     uid = np.arange(len(nodes))
     order = np.lexsort((uid, is_frond, nodes.branch))
@@ -134,21 +140,18 @@ def build_mesh(nodes: Nodes, governing: np.ndarray, p: TreeGrowthProperties,
     positions = np.empty((n_verts, 3), np.float64)
     triangles = np.empty((n_faces, 3), np.int32)
     corner_uv = np.empty((n_faces, 3, 2), np.float32)
-    v_coord = _ring_v(nodes, p)
 
     _rings(nodes, np.flatnonzero(is_ring), vstart, positions, sides, p)
+    if obstacles is not None:
+        clearance.pull_back_rings(nodes, np.flatnonzero(is_ring), vstart, sides, positions,
+                                  obstacles)
     _segments(nodes, ring_parent, np.flatnonzero(kept_segment), vstart, fstart, sides,
               v_coord, p.texture_scale_u, triangles, corner_uv)
     _tips(nodes, ring_parent, np.flatnonzero(kind == END), vstart, fstart, sides, v_coord,
           p.texture_scale_u, positions, triangles, corner_uv)
     face_node = np.repeat(order, face_count[order])
     leaf_face = kind[face_node] == FROND
-    if use_twigs:
-        _twig_fronds(nodes, np.flatnonzero(is_frond), vstart, fstart, p, layout, v_coord,
-                     positions, triangles, corner_uv, leaf_face)
-    else:
-        _fronds(nodes, np.flatnonzero(is_frond), vstart, fstart, p, layout, positions,
-                triangles, corner_uv)
+    _place_fronds(fronds, vstart, fstart, positions, triangles, corner_uv, leaf_face)
 
     vertex_node = np.repeat(order, vert_count[order]).astype(np.int32)
     branch_of_sorted = nodes.branch[order]
@@ -299,42 +302,86 @@ def _tips(nodes, ring_parent, uids, vstart, fstart, sides, v_coord, scale_u, pos
                                np.stack([um, vt], -1)], 2)
 
 
-def _fronds(nodes, uids, vstart, fstart, p, layout, positions, triangles, corner_uv):
+@dataclass
+class FrondBlocks:
+    """Every kept frond's block of vertices, the same triangles for each: its cards (the
+    chapter's crossed quads or their cut-out outlines) or, with twig_leaves, its twigs.
+
+    ``positions`` (n, V, 3) per frond ``uids``; ``triangles`` (T, 3) index a frond's block;
+    ``uv`` (n or 1, T, 3, 2); ``bark`` (T,): which of the faces are bark (the twigs')."""
+
+    uids: np.ndarray
+    positions: np.ndarray
+    triangles: np.ndarray
+    uv: np.ndarray
+    bark: np.ndarray
+
+    @property
+    def verts(self) -> int:
+        return self.positions.shape[1]
+
+    def subset(self, rows: np.ndarray) -> "FrondBlocks":
+        uv = self.uv if len(self.uv) == 1 else self.uv[rows]
+        return FrondBlocks(self.uids[rows], self.positions[rows], self.triangles, uv,
+                           self.bark)
+
+
+def _frond_blocks(nodes, uids, p, layout, v_coord, use_twigs) -> FrondBlocks:
+    if use_twigs:
+        return _twig_blocks(nodes, uids, p, layout, v_coord)
+    return _card_blocks(nodes, uids, p, layout)
+
+
+def _card_blocks(nodes, uids, p, layout) -> FrondBlocks:
     """Each frond's cards (Leaf Cards of them, card after card): the seed's two crossed
     quads on the card's frame (right, ortho, axis), or their cut-out outlines."""
-    if len(uids) == 0:
-        return
-    nv, nt = layout.verts, layout.tri_count
-    size = foliage.card_sizes(nodes, uids, p, frond_sizes(nodes, uids, p))
-    side_len = np.where(layout.along_ortho[None, :], size[:, 1:2], size[:, 0:1])
-    for card, (right, ortho, axis) in enumerate(foliage.card_frames(nodes, uids, p)):
-        right, ortho, axis = right[:, None, :], ortho[:, None, :], axis[:, None, :]
-        side_axis = np.where(layout.along_ortho[None, :, None], ortho, right)
-        verts = (nodes.position[uids][:, None, :]
-                 + side_axis * (side_len * layout.side)[:, :, None]
-                 + axis * (size[:, 2:3] * layout.up)[:, :, None])
-        foliage.rest_on_ground(verts, p)
-        first_vertex = vstart[uids] + card * nv
-        positions[first_vertex[:, None] + np.arange(nv)] = verts
-        fidx = (fstart[uids] + card * nt)[:, None] + np.arange(nt)
-        triangles[fidx] = first_vertex[:, None, None] + layout.tris[None]
-        corner_uv[fidx] = layout.uv[layout.tris][None]
+    nv, cards = layout.verts, p.leaf_cards
+    positions = np.empty((len(uids), nv * cards, 3), np.float64)
+    triangles = np.concatenate([layout.tris + card * nv for card in range(cards)])
+    uv = np.tile(layout.uv[layout.tris], (cards, 1, 1))[None]
+    bark = np.zeros(len(triangles), bool)
+    if len(uids):
+        size = foliage.card_sizes(nodes, uids, p, frond_sizes(nodes, uids, p))
+        side_len = np.where(layout.along_ortho[None, :], size[:, 1:2], size[:, 0:1])
+        for card, (right, ortho, axis) in enumerate(foliage.card_frames(nodes, uids, p)):
+            right, ortho, axis = right[:, None, :], ortho[:, None, :], axis[:, None, :]
+            side_axis = np.where(layout.along_ortho[None, :, None], ortho, right)
+            verts = (nodes.position[uids][:, None, :]
+                     + side_axis * (side_len * layout.side)[:, :, None]
+                     + axis * (size[:, 2:3] * layout.up)[:, :, None])
+            foliage.rest_on_ground(verts, p)
+            positions[:, card * nv:(card + 1) * nv] = verts
+    return FrondBlocks(uids, positions, triangles.astype(np.int32), uv, bark)
 
 
-def _twig_fronds(nodes, uids, vstart, fstart, p, layout, v_coord, positions, triangles,
-                 corner_uv, leaf_face):
-    """Each frond's cards as twigs carrying small leaf cards (core/geometry/twigs.py); the twigs'
-    own faces are bark (``leaf_face`` False)."""
+def _twig_blocks(nodes, uids, p, layout, v_coord) -> FrondBlocks:
+    """Each frond's cards as twigs carrying small leaf cards (core/geometry/twigs.py); the
+    twigs' own faces are bark."""
+    tv, tt = twigs.block_size(p, layout)
+    cards = p.leaf_cards
     if len(uids) == 0:
-        return
+        bark = np.tile(np.arange(tt) < twigs.TWIG_TRIS, cards)
+        return FrondBlocks(uids, np.empty((0, tv * cards, 3)), np.zeros((tt * cards, 3),
+                           np.int32), np.empty((0, tt * cards, 3, 2), np.float32), bark)
     size = foliage.card_sizes(nodes, uids, p, frond_sizes(nodes, uids, p))
     block = twigs.build(nodes, uids, foliage.card_frames(nodes, uids, p), size, p, layout,
                         v_coord[uids])
     verts = block["positions"]
     np.maximum(verts[..., 2], 0.0, out=verts[..., 2])   # no twig or leaf below the ground
-    nv, nt = verts.shape[1], len(block["triangles"])
-    positions[vstart[uids][:, None] + np.arange(nv)] = verts
+    return FrondBlocks(uids, verts, block["triangles"], block["uv"], block["bark"])
+
+
+def _place_fronds(fronds: FrondBlocks, vstart, fstart, positions, triangles, corner_uv,
+                  leaf_face):
+    """Copy the frond blocks into the mesh; the twigs' faces are bark (``leaf_face``
+    False)."""
+    uids = fronds.uids
+    if len(uids) == 0:
+        return
+    nv, nt = fronds.verts, len(fronds.triangles)
+    positions[vstart[uids][:, None] + np.arange(nv)] = fronds.positions
     fidx = fstart[uids][:, None] + np.arange(nt)
-    triangles[fidx] = vstart[uids][:, None, None] + block["triangles"][None]
-    corner_uv[fidx] = block["uv"]
-    leaf_face[fidx[:, block["bark"]]] = False
+    triangles[fidx] = vstart[uids][:, None, None] + fronds.triangles[None]
+    corner_uv[fidx] = fronds.uv
+    if fronds.bark.any():
+        leaf_face[fidx[:, fronds.bark]] = False

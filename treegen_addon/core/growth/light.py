@@ -161,8 +161,13 @@ class ShadeGrid:
         a triangle passes through it); returns the number of solid cells."""
         tris = np.asarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
         limit = self.cell * 0.5
+        grid_lo = self.origin
+        grid_hi = self.origin + np.array(self.shape) * self.cell
         points = []
         while len(tris):
+            # Pieces wholly outside the grid mark nothing: leave them before dividing.
+            touches = np.all((tris.max(axis=1) >= grid_lo) & (tris.min(axis=1) < grid_hi), axis=1)
+            tris = tris[touches]
             edges = np.stack([tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 1],
                               tris[:, 0] - tris[:, 2]], axis=1)
             longest = np.sqrt((edges ** 2).sum(axis=2)).max(axis=1)

@@ -38,6 +38,7 @@ from ..model import BEGIN, END, FROND, Branches, Nodes, nearest_marked_ancestor
 from ..params import TreeGrowthProperties
 from .fronds import frond_sizes
 from .light import NEIGHBOUR_DIRECTIONS, ShadeGrid
+from .obstacles import Obstacles
 
 
 @dataclass
@@ -136,6 +137,7 @@ class _Stand:
     # -- the year-by-year pass ------------------------------------------------------------------
     def grow(self, p: TreeGrowthProperties, obstacles):
         grid = self._grid(p, obstacles)
+        self.exact = Obstacles(obstacles) if _has(obstacles) else None
         self.cover = np.minimum(self.area / (grid.cell * grid.cell), 1.0)
         self.stats.update(light_cell_size=grid.cell, light_grid_cells=int(np.prod(grid.shape)),
                           light_grid_bytes=grid.nbytes, pruned=self.pruned_count)
@@ -193,8 +195,9 @@ class _Stand:
         if p.light:
             stop |= (grid.exposure(start) < p.light_stop_exposure) & has_parent
             d = self._toward_light(p, grid, start, d)
-        if grid.solid.any():
-            d, blocked = self._around_obstacles(p, grid, start, d, self.dims[g, 2:3])
+        if self.exact is not None:
+            d, blocked = self._around_obstacles(p, grid, self.exact, start, d,
+                                                self.dims[g, 2:3])
             stop |= blocked & has_parent
         self.pos[g] = start
         self.dir[g] = d
@@ -222,11 +225,18 @@ class _Stand:
         return _normalized_rows(out, d)
 
     @staticmethod
-    def _around_obstacles(p, grid, start, d, length):
-        """(directions, blocked): with "deflect", a blocked node takes the first free one of
-        the 26 neighbour directions within 90 degrees of its own, closest first."""
+    def _around_obstacles(p, grid, exact, start, d, length):
+        """(directions, blocked): a node is blocked where it stands in an obstacle's cell
+        or its segment passes one, or meets an obstacle's triangles (the cells alone can
+        let a segment slip between them). With "deflect", a blocked node takes the first
+        free one of the 26 neighbour directions within 90 degrees of its own, closest
+        first."""
         inside = grid.solid[grid.index(start)]
-        blocked = inside | grid.blocked(start, start + d * length)
+
+        def passes(starts, ends):
+            return grid.blocked(starts, ends) | exact.crosses(starts, ends)
+
+        blocked = inside | passes(start, start + d * length)
         if p.obstacle_response == "deflect" and blocked.any():
             rows = np.flatnonzero(blocked & ~inside)
             cand = NEIGHBOUR_DIRECTIONS
@@ -240,7 +250,7 @@ class _Stand:
                 pick = ranked[:, k]
                 ok_angle = cos[np.arange(len(rows)), pick] > 0.0
                 trial = cand[pick]
-                free = ok_angle & ~grid.blocked(start[rows], start[rows] + trial * length[rows])
+                free = ok_angle & ~passes(start[rows], start[rows] + trial * length[rows])
                 d[rows[free]] = trial[free]
                 blocked[rows[free]] = False
                 rows, ranked, cos = rows[~free], ranked[~free], cos[~free]
