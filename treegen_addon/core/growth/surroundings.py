@@ -290,7 +290,30 @@ class _Stand:
         marked[begins[np.array(shed, dtype=np.int64)]] = True
         marked &= self.alive
         self.alive &= nearest_marked_ancestor(self.parent, marked) < 0
-        self.stats.update(shed_branches=int(marked.sum()), stopped_nodes=self.stopped)
+        bare = self._bare_trunk_fronds(grid, threshold)
+        self.alive[bare] = False
+        self.stats.update(shed_branches=int(marked.sum()), stopped_nodes=self.stopped,
+                          shed_trunk_fronds=len(bare))
+
+    def _bare_trunk_fronds(self, grid, threshold) -> np.ndarray:
+        """The fronds on a trunk below its tree's crown (the lowest living branch start)
+        that get less light than ``threshold``: a trunk carries no leaves of its own where
+        shade has bared it. A tree without branches (a palm) keeps its trunk's fronds: they
+        are its crown."""
+        out = []
+        for i in range(len(self.trees)):
+            s = slice(int(self.base[i]), int(self.base[i + 1]))
+            alive, kind = self.alive[s], self.type0[s]
+            starts = alive & (kind == BEGIN) & (self.parent[s] >= 0)
+            if not starts.any():
+                continue
+            crown_base = self.pos[s][starts, 2].min()
+            low = np.flatnonzero(alive & (kind == FROND) & (self.order[s] == 0)
+                                 & (self.pos[s][:, 2] < crown_base)) + int(self.base[i])
+            if len(low):
+                dark = grid.exposure(self.pos[low], self.cover[low]) < threshold
+                out.append(low[dark])
+        return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
     # -- the result -----------------------------------------------------------------------------
     def result(self) -> list:
