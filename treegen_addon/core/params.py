@@ -427,6 +427,25 @@ class TreeGrowthProperties:
     light_sky_weight: float = _p(
         0.0, "Pull of each node toward the sky direction (eta)", section="Surroundings",
         lo=0.0, hi=10.0)
+    light_vigour: bool = _p(
+        False, "With light: light is vigour - each year the light the buds receive is "
+        "allocated down the tree and back (Borchert-Honda, Palubicki et al. 2009), so shoots "
+        "in light grow longer and shaded ones shorter or stall, relative to the chapter's",
+        section="Surroundings")
+    light_apical_control: float = _p(
+        0.5, "With light vigour: a split's share for its continuation per unit of light "
+        "(lambda; above 0.5 the main axis is favoured, below it the new branches)",
+        section="Surroundings", lo=0.0, hi=1.0)
+    light_vigour_contrast: int = _p(
+        4, "With light vigour: the power a bud's light is raised to before it is allocated "
+        "(1: in proportion to the light, as Palubicki et al.; higher: shade weighs more)",
+        section="Surroundings", lo=1, hi=16)
+    light_vigour_max: float = _p(
+        2.0, "With light vigour: the longest shoot, as a multiple of the chapter's",
+        section="Surroundings", lo=0.0, hi=10.0)
+    light_vigour_stall: float = _p(
+        0.5, "With light vigour: a shoot whose vigour is below this share of the chapter's "
+        "stops growing (a new branch is not grown)", section="Surroundings", lo=0.0, hi=10.0)
     obstacle_response: str = _p(
         "deflect", "A branch growing into an obstacle turns aside (deflect) or stops there",
         section="Surroundings", choices=OBSTACLE_RESPONSES)

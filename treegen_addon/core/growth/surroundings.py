@@ -39,6 +39,7 @@ from ..params import TreeGrowthProperties
 from .fronds import frond_sizes
 from .light import NEIGHBOUR_DIRECTIONS, ShadeGrid
 from .obstacles import Obstacles
+from .vigour import Vigour
 
 
 @dataclass
@@ -118,6 +119,8 @@ class _Stand:
         self.type = self.type0.copy()
         self.pos = self.pos0.copy()
         self.dir = self.dir0.copy()
+        self.length = self.dims[:, 2].copy()    # segment lengths (light as vigour changes them)
+        self.vigour = None
         self.stats = {}
 
     # -- pruning alone ------------------------------------------------------------------------
@@ -138,6 +141,8 @@ class _Stand:
     def grow(self, p: TreeGrowthProperties, obstacles):
         grid = self._grid(p, obstacles)
         self.exact = Obstacles(obstacles) if _has(obstacles) else None
+        self.vigour = (Vigour(self.parent, self.type0, p.light_apical_control)
+                       if p.light and p.light_vigour else None)
         self.cover = np.minimum(self.area / (grid.cell * grid.cell), 1.0)
         self.stats.update(light_cell_size=grid.cell, light_grid_cells=int(np.prod(grid.shape)),
                           light_grid_bytes=grid.nbytes, pruned=self.pruned_count)
@@ -189,15 +194,19 @@ class _Stand:
         start = self.pos0[g].copy()
         q = par[has_parent]
         frond = (self.type0[g[has_parent]] == FROND)[:, None]
-        start[has_parent] = np.where(frond, self.pos[q], self.pos[q] + self.dir[q] * self.dims[q, 2:3])
+        start[has_parent] = np.where(frond, self.pos[q],
+                                     self.pos[q] + self.dir[q] * self.length[q, None])
         d = self.dir0[g].copy()
         stop = self.cut[g].copy()
         if p.light:
-            stop |= (grid.exposure(start) < p.light_stop_exposure) & has_parent
+            light = grid.exposure(start)
+            stop |= (light < p.light_stop_exposure) & has_parent
+            if self.vigour is not None:
+                stop |= self._grow_by_vigour(p, g, light, stop, has_parent)
             d = self._toward_light(p, grid, start, d)
         if self.exact is not None:
             d, blocked = self._around_obstacles(p, grid, self.exact, start, d,
-                                                self.dims[g, 2:3])
+                                                self.length[g, None])
             stop |= blocked & has_parent
         self.pos[g] = start
         self.dir[g] = d
@@ -209,6 +218,36 @@ class _Stand:
         self.stopped += int(stop.sum())
         if p.light:
             grid.cast(start[~removed], self.cover[g[~removed]])
+
+    def _grow_by_vigour(self, p, g, light, stop, has_parent) -> np.ndarray:
+        """Light as vigour (core/growth/vigour.py): the shoots of the nodes ``g`` that
+        still grow take their length from their vigour; returns which stall."""
+        shoot = has_parent & ~stop & (self.type0[g] != FROND)
+        buds = g[shoot]
+        f = self.vigour.allocate(buds, self._felt(p, light[shoot]))
+        self.length[buds] = self.dims[buds, 2] * np.minimum(f, p.light_vigour_max)
+        stall = np.zeros(len(g), dtype=bool)
+        stall[np.flatnonzero(shoot)[f < p.light_vigour_stall]] = True
+        return stall
+
+    def _final_vigour(self, p, grid) -> np.ndarray:
+        """Per node, its vigour in the grown tree: the allocation of the light its leaves
+        (its branch tips where a branch has none) receive."""
+        tips = np.flatnonzero(self.alive & (self.parent >= 0)
+                              & ((self.type0 == FROND) | (self.type == END)))
+        has_leaf = np.zeros(len(self.type0), dtype=bool)
+        has_leaf[self.parent[tips[self.type0[tips] == FROND]]] = True
+        tips = tips[(self.type0[tips] == FROND) | ~has_leaf[tips]]
+        return self.vigour.through(tips, self._felt(p, grid.exposure(self.pos[tips],
+                                                                      self.cover[tips])))
+
+    @staticmethod
+    def _felt(p, q):
+        """The light a bud feels: Q ** light_vigour_contrast, by exact products."""
+        felt = q
+        for _ in range(p.light_vigour_contrast - 1):
+            felt = felt * q
+        return felt
 
     @staticmethod
     def _toward_light(p, grid, start, d):
@@ -278,6 +317,9 @@ class _Stand:
         inner = self.parent[begins] >= 0
         parent_branch[inner] = self.branch[self.parent[begins[inner]]]
         dark = ((mean < threshold) | ~self.alive[begins]) & (self.order[begins] >= 1)
+        if self.vigour is not None:
+            dark |= (self._final_vigour(p, grid)[begins] < p.light_vigour_stall) & (
+                self.order[begins] >= 1)
         dark, parent_branch = dark.tolist(), parent_branch.tolist()
         live_kids = [0] * nb
         shed = []
@@ -321,16 +363,22 @@ class _Stand:
         for i, t in enumerate(self.trees):
             s = slice(int(self.base[i]), int(self.base[i + 1]))
             offset = np.asarray(t.offset, dtype=np.float64)
+            dims = self.dims[s]
+            if self.vigour is not None:
+                dims = dims.copy()
+                dims[:, 2] = self.length[s]
             out.append(kept_nodes(t.nodes, self.alive[s], self.type[s],
-                                  self.pos[s] - offset, self.dir[s], self.right0[s]))
+                                  self.pos[s] - offset, self.dir[s], self.right0[s], dims))
         return out
 
 
 def kept_nodes(nodes: Nodes, keep: np.ndarray, types: np.ndarray, position: np.ndarray,
-               direction: np.ndarray, right: np.ndarray) -> tuple[Nodes, Branches]:
-    """The nodes marked ``keep`` (a kept node's parent is kept) with new types, positions
-    and directions; ``uid`` keeps each node's UID in the full tree. Unchanged rows stay
-    bit for bit (right is made orthogonal again only where the direction changed)."""
+               direction: np.ndarray, right: np.ndarray,
+               dimensions: np.ndarray | None = None) -> tuple[Nodes, Branches]:
+    """The nodes marked ``keep`` (a kept node's parent is kept) with new types, positions,
+    directions (and segment lengths: ``dimensions``, None for the grown ones); ``uid`` keeps
+    each node's UID in the full tree. Unchanged rows stay bit for bit (right is made
+    orthogonal again only where the direction changed)."""
     new_index = np.cumsum(keep) - 1
     uid = np.flatnonzero(keep)
     old_parent = nodes.parent[uid]
@@ -353,8 +401,9 @@ def kept_nodes(nodes: Nodes, keep: np.ndarray, types: np.ndarray, position: np.n
     index_of_begin[begins] = np.arange(len(begins), dtype=np.int32)
     branch = index_of_begin[nearest_marked_ancestor(parent, kind == BEGIN)]
     base_uid = nodes.uid if nodes.uid is not None else np.arange(len(nodes))
+    dims = nodes.dimensions if dimensions is None else dimensions
     kept = Nodes(position=position[uid], direction=d, right=r,
-                 dimensions=nodes.dimensions[uid], type=kind,
+                 dimensions=dims[uid], type=kind,
                  iteration=nodes.iteration[uid], branch_segment=nodes.branch_segment[uid],
                  parent=parent, branch=branch, children=children, order=nodes.order[uid],
                  uid=base_uid[uid].astype(np.int64))
