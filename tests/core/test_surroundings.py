@@ -190,6 +190,8 @@ p = load_preset("broadleaf").replace(seed=4, light=True, light_sky_weight=0.3,
 models = [build_tree(p, obstacles=box((-1.2, -8, 0), (-1.0, 8, 12)))]
 models += [m for m, _ in build_grove(load_preset("spruce").replace(
     seed=2, light=True, grove_columns=2, grove_rows=2, grove_jitter=0.7))]
+models.append(build_tree(load_preset("oak").replace(seed=2, light=True, light_vigour=True),
+                         obstacles=box((1.0, -15, -1), (1.6, 15, 25))))
 for m in models:
     for a in (m.nodes.position, m.nodes.direction, m.nodes.right, m.nodes.uid,
               m.bones.matrix, m.mesh.positions, m.wind.quaternions):
