@@ -10,7 +10,11 @@ shadow catcher), each tree made as Add Tree makes it:
 * ``surroundings_grove.png``: nine spruces 3 m apart grown alone (left) and grown together
   as a 3x3 grove (right), the same seeds at the same places;
 * ``surroundings_pruned.png``: a spruce (light off) before and after Prune took off every
-  limb leaving the trunk below 3.5 m (a crown lift), selected as bones in Pose Mode.
+  limb leaving the trunk below 3.5 m (a crown lift), selected as bones in Pose Mode;
+* ``surroundings_vigour_wall.png``, ``surroundings_vigour_edge.png``,
+  ``surroundings_vigour_grove.png`` (issue 32): an oak beside a wall, an oak at a forest
+  edge (a row of oaks 4 m away on +X) and a 3x3 oak grove, each grown without light (left)
+  and with light as vigour (right, ``light`` and ``light_vigour``), from the same camera.
 
 The parameters of each picture are printed, and written beside it in docs/ui.md's
 "Surroundings" pictures (see PARAMS below).
@@ -42,12 +46,19 @@ from treegen_addon.formats.obstacle_files import box_triangles as box  # noqa: E
 TILE = (420, 420)
 LIFT = 3.5                                          # the pruned spruce's limbs start below
 WALL = ((-1.6, -6.0, 0.0), (-1.35, 6.0, 9.0))        # 1.35 m from the trunk, on its -X side
+VIGOUR_WALL = ((1.0, -8.0, 0.0), (1.3, 8.0, 14.0))  # 1 m from the oak's trunk, on its +X side
+EDGE = "0,0; 4,-4; 4,0; 4,4"                          # the tree (first) and the forest's edge
 PARAMS = {
     "wall": ("broadleaf", dict(seed=3, light=True, obstacle_response="stop")),
     "grove": ("spruce", dict(seed=2, light=True, grove_columns=3, grove_rows=3,
                              grove_spacing=3.0)),
     "pruned": ("spruce", dict(seed=1)),
+    "vigour_wall": ("oak", dict(seed=1)),
+    "vigour_edge": ("oak", dict(seed=1, grove_positions=EDGE)),
+    "vigour_grove": ("oak", dict(seed=1, grove_columns=3, grove_rows=3, grove_spacing=3.0)),
 }
+VIGOUR = dict(light=True, light_vigour=True)
+VIGOUR_TILE = (320, 320)
 
 
 def _params(key):
@@ -80,7 +91,8 @@ def _points(objects) -> np.ndarray:
                            for o in objects])
 
 
-def _render_pair(scenes, out: Path, tmp: Path, name: str, *, azimuth, elevation, samples):
+def _render_pair(scenes, out: Path, tmp: Path, name: str, *, azimuth, elevation, samples,
+                 tile=TILE):
     """Each (builder) makes its trees in a fresh scene; both tiles use one framing (the
     union of both scenes' points) so the two sides compare at one scale."""
     points = []
@@ -92,7 +104,7 @@ def _render_pair(scenes, out: Path, tmp: Path, name: str, *, azimuth, elevation,
     for i, make in enumerate(scenes):
         scene = docs.fresh_scene(samples)
         make()
-        docs.place_camera(scene, frame, TILE, azimuth_deg=azimuth, elevation_deg=elevation)
+        docs.place_camera(scene, frame, tile, azimuth_deg=azimuth, elevation_deg=elevation)
         tiles.append(docs.render_to_array(scene, tmp / f"{name}_{i}.png")[..., :3])
     target = out / f"{name}.png"
     docs.write_png(target, docs.joined(tiles, axis=1))
@@ -182,7 +194,54 @@ def render_pruned(out, tmp, samples):
                         elevation=10.0, samples=samples)
 
 
-JOBS = {"wall": render_wall, "grove": render_grove, "pruned": render_pruned}
+def _obstacle_scene(tris):
+    """The wall as an object of the scene's Obstacles collection (what Add Tree grows
+    around)."""
+    scene = bpy.context.scene
+    coll = bpy.data.collections.new("Obstacles")
+    scene.collection.children.link(coll)
+    wall = _mesh_object(scene, "Wall", tris)
+    coll.objects.link(wall)
+    scene.treegen_obstacles = coll
+    return wall
+
+
+def _vigour_pair(key, out, tmp, samples, *, azimuth, elevation, wall=None):
+    """The same trees without light (left) and with light as vigour (right)."""
+    plain = _params(key)
+
+    def grown(params):
+        def make():
+            extra = [_obstacle_scene(box(*wall))] if wall else []
+            if params.grove_positions or params.grove_columns * params.grove_rows > 1:
+                trees = build.create_grove(bpy.context, params, location=(0.0, 0.0, 0.0))
+            else:
+                trees = [build.create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))]
+            _raise_bounces(trees)
+            return [a for a, _ in trees] + extra
+        return make
+
+    return _render_pair([grown(plain), grown(plain.replace(**VIGOUR))], out, tmp,
+                        f"surroundings_{key}", azimuth=azimuth, elevation=elevation,
+                        samples=samples, tile=VIGOUR_TILE)
+
+
+def render_vigour_wall(out, tmp, samples):
+    return _vigour_pair("vigour_wall", out, tmp, samples, azimuth=0.0, elevation=8.0,
+                        wall=VIGOUR_WALL)
+
+
+def render_vigour_edge(out, tmp, samples):
+    return _vigour_pair("vigour_edge", out, tmp, samples, azimuth=0.0, elevation=8.0)
+
+
+def render_vigour_grove(out, tmp, samples):
+    return _vigour_pair("vigour_grove", out, tmp, samples, azimuth=-20.0, elevation=6.0)
+
+
+JOBS = {"wall": render_wall, "grove": render_grove, "pruned": render_pruned,
+        "vigour_wall": render_vigour_wall, "vigour_edge": render_vigour_edge,
+        "vigour_grove": render_vigour_grove}
 
 
 def main(argv=None) -> int:
