@@ -107,3 +107,34 @@ def test_new_seed_clears_the_prunes_of_the_old_tree(scene):
     assert limb not in {b.name for b in arm_ob.data.bones}
     assert bpy.ops.object.treegen_new_seed() == {'FINISHED'}
     assert arm_ob.treegen.pruned_branches == "" and arm_ob.treegen.seed != 3
+
+
+def test_the_blender_mesh_of_a_tree_beside_a_wall_stays_out_of_it(scene):
+    """Issue 32: the mesh Blender holds (Add Tree's, read back from the scene), not only the
+    core's arrays, has no bark vertex and at most 1 % of its leaf vertices in or past the
+    wall, with light as vigour."""
+    coll = bpy.data.collections.new("Walls")
+    scene.collection.children.link(coll)
+    coll.objects.link(_mesh_object("Wall", box((1.0, -15.0, -1.0), (1.6, 15.0, 25.0))))
+    scene.treegen_obstacles = coll
+    params = load_preset("oak").replace(seed=3, light=True, light_vigour=True)
+    arm_ob, _ = build.create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))
+    meshes = [ob for ob in arm_ob.children if ob.type == 'MESH']
+    assert meshes
+    bark = leaves = leaf_total = 0
+    for ob in meshes:
+        me = ob.data
+        co = np.empty(len(me.vertices) * 3)
+        me.vertices.foreach_get("co", co)
+        world = np.array(ob.matrix_world)
+        x = (co.reshape(-1, 3) @ world[:3, :3].T + world[:3, 3])[:, 0]
+        leaf = np.zeros(len(me.vertices), bool)
+        for poly in me.polygons:
+            if me.materials[poly.material_index].name.startswith("Leaves"):
+                leaf[list(poly.vertices)] = True
+        past = x >= 1.0
+        bark += int((past & ~leaf).sum())
+        leaves += int((past & leaf).sum())
+        leaf_total += int(leaf.sum())
+    assert leaf_total > 0
+    assert bark == 0 and leaves <= 0.01 * leaf_total
