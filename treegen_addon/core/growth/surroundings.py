@@ -14,12 +14,17 @@ always comes first) and each node, standing where its (possibly bent) parent put
    obstacle or when its segment would enter one (with obstacle_response "deflect" it first
    takes the free neighbour direction closest to where it was going): a continuation that
    stops becomes its branch's END (it stays, its subtree does not grow); a new branch or a
-   frond that stops is not grown at all;
+   frond that stops is not grown at all; "enters" is tested on the grid's cells and on the
+   obstacles' own triangles (core/growth/obstacles.py);
+   with light_vigour, a shoot that still grows takes its length from the light allocated
+   to it, or stalls (core/growth/vigour.py);
 4. casts its shadow pyramid into the grid.
 
 After the last year each branch that is not a trunk is shed (with what grows from it) when
-the mean exposure of its nodes and its sub-branches' nodes is below light_shed_exposure:
-the self-pruning that leaves a bare lower trunk in a dense stand.
+the mean exposure of its nodes and its sub-branches' nodes is below light_shed_exposure
+(or, with light_vigour, its vigour in the grown tree is below light_vigour_stall): the
+self-pruning that leaves a bare lower trunk in a dense stand; then a trunk's own fronds
+below its crown go where they are in shade.
 
 A pruned node (pruned_branches) stops like a node in deep shade, whatever the light. With
 light and obstacles off, pruning only removes nodes: every other node keeps its position,
