@@ -129,6 +129,6 @@ def test_a_frond_that_would_cross_is_shrunk_or_dropped(response):
         assert kept.positions[0, :, 0].max() == pytest.approx(clearance.CLEARANCE)
     assert kept.positions[-1, :, 0].max() == 0.5               # the free one as it was
     # So far past the face that shrinking would leave too little: dropped in both modes.
-    far = clearance.fit_fronds(_fronds([2.0 * clearance.CLEARANCE / clearance.MIN_FROND_SCALE, 0.5]),
-                               _AtOrigin, wall, response)
+    too_far = 2.0 * clearance.CLEARANCE / clearance.MIN_FROND_SCALE
+    far = clearance.fit_fronds(_fronds([too_far, 0.5]), _AtOrigin, wall, response)
     assert far.uids.tolist() == [1]

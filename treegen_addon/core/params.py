@@ -445,7 +445,7 @@ class TreeGrowthProperties:
         section="Surroundings", lo=0.0, hi=10.0)
     light_vigour_stall: float = _p(
         0.5, "With light vigour: a shoot whose vigour is below this share of the chapter's "
-        "stops growing (a new branch is not grown)", section="Surroundings", lo=0.0, hi=10.0)
+        "stops growing (a new branch is not grown)", section="Surroundings", lo=0.0, hi=1.0)
     obstacle_response: str = _p(
         "deflect", "A branch growing into an obstacle turns aside (deflect) or stops there",
         section="Surroundings", choices=OBSTACLE_RESPONSES)
