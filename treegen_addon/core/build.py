@@ -36,8 +36,9 @@ def build_tree(params: TreeGrowthProperties, obstacles=None) -> TreeModel:
 
 
 def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
-                extra: dict | None = None) -> TreeModel:
-    """Skeleton, mesh, levels of detail and wind of grown nodes."""
+                extra: dict | None = None, place=(0.0, 0.0, 0.0)) -> TreeModel:
+    """Skeleton, mesh, levels of detail and wind of grown nodes, the tree standing at
+    ``place`` in the world (a grove's trees stand apart)."""
     seed = used.seed
     bones, governing = build_skeleton(nodes, used.bone_resolution, used.max_bones)
     mesh = build_mesh(nodes, governing, used, len(branches.begin))
@@ -46,7 +47,7 @@ def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
         with_vertex_wind([mesh] + lods, nodes, used.max_iteration_count)
     if used.smooth_joints > 0:
         with_smooth_joints([mesh] + lods, nodes, bones, governing, used.smooth_joints)
-    clips = build_clips(bones, nodes, used)
+    clips = build_clips(bones, nodes, used, place)
     wind = next((clip for clip in clips if isinstance(clip, WindKeys)), None)
     stats = {
         "nodes": len(nodes),

@@ -61,5 +61,5 @@ def build_grove(params: TreeGrowthProperties, obstacles=None) -> list[tuple]:
     for member, (nodes, branches), place in zip(members, grown, places):
         extra = dict(stats, grove_index=len(out), grove_trees=len(places),
                      grove_place=list(place))
-        out.append((finish_tree(member, nodes, branches, started, extra), place))
+        out.append((finish_tree(member, nodes, branches, started, extra, place), place))
     return out

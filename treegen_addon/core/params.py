@@ -26,6 +26,7 @@ from .param_values import ParameterError, coerce, field_kind, range_text  # noqa
 SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Twigs", "Wind",
             "Materials", "Surroundings", "Limits")
 OBSTACLE_RESPONSES = ("deflect", "stop")
+WIND_MODELS = ("chapter", "layered")
 
 # The Weber-Penn crown envelopes (Creating and Rendering Realistic Trees, 1995), plus "none"
 # for the chapter's tree; core/growth/shape.py holds their formulas.
@@ -358,6 +359,33 @@ class TreeGrowthProperties:
     storm_gustiness: float = _p(
         0.6, "Storm clip: how far the sway's strength falls between gusts (0: even)",
         section="Wind", lo=0.0, hi=1.0)
+    # The layered wind (issue 31, core/motion/layered_wind.py); "chapter" keeps the seed's
+    # sway, and with it every parameter below is unused.
+    wind_model: str = _p(
+        "chapter", "How the wind clips move: chapter (the seed's sway, one period for the "
+        "whole tree, delayed and scaled by depth) or layered (a lean into the wind that grows "
+        "with wind speed, broadband sway in layers - trunk, branches at frequencies that fall "
+        "with the length they carry, twigs - and gusts that travel downwind across a grove; "
+        "each clip loops over its period, see docs/wind.md)", section="Wind",
+        choices=WIND_MODELS)
+    wind_speed: float = _p(
+        5.0, "Layered wind: Breeze's wind speed (the lean grows as speed^wind_drag_exponent, "
+        "the sway as speed; gusts travel at it)", section="Wind", unit="m/s", lo=0.1,
+        hi=60.0)
+    calm_speed: float = _p(
+        2.0, "Layered wind: Calm's wind speed", section="Wind", unit="m/s", lo=0.1, hi=60.0)
+    storm_speed: float = _p(
+        14.0, "Layered wind: Storm's wind speed", section="Wind", unit="m/s", lo=0.1, hi=60.0)
+    wind_lean: float = _p(
+        8.0, "Layered wind: the mean downwind lean of the trunk's top at 10 m/s (a branch "
+        "leans 0.6 of it against its base); the sway's size follows it", section="Wind",
+        unit="deg", lo=0.0, hi=60.0)
+    wind_drag_exponent: float = _p(
+        1.3, "Layered wind: the lean grows as wind speed to this power (plants: 1 to 1.5, as "
+        "leaves and branches streamline; a rigid body: 2)", section="Wind", lo=0.5, hi=2.0)
+    wind_gusts: int = _p(
+        2, "Layered wind: gusts a loop (each rises fast and falls slowly; a clip's gustiness "
+        "sets how far its lean and sway surge)", section="Wind", lo=1, hi=32)
     grow_duration: float = _p(
         8.0, "Grow clip: seconds from a seedling at the root to the full tree",
         section="Wind", unit="s", lo=0.1, hi=3600.0)

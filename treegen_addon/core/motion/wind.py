@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Skeleton, WindKeys
+from ..model import Nodes, Skeleton, WindKeys
 from ..params import UP, TreeGrowthProperties
+from . import layered_wind
 
 OVERSHOOT = 0.25
 # A gusty loop holds this many sways under one surge of its strength envelope, so the crown
@@ -32,6 +33,7 @@ class Sway:
     strength: float
     period: float
     gustiness: float = 0.0
+    speed: float = 0.0          # m/s, read by the layered wind only
 
     @property
     def sways(self) -> int:
@@ -49,7 +51,7 @@ class Sway:
 
 def breeze(p: TreeGrowthProperties) -> Sway:
     """Today's loop: wind_strength, wind_period, wind_gustiness."""
-    return Sway("breeze", p.wind_strength, p.wind_period, p.wind_gustiness)
+    return Sway("breeze", p.wind_strength, p.wind_period, p.wind_gustiness, p.wind_speed)
 
 
 def sway_of(p: TreeGrowthProperties, name: str) -> Sway:
@@ -57,7 +59,7 @@ def sway_of(p: TreeGrowthProperties, name: str) -> Sway:
     if name == "breeze":
         return breeze(p)
     return Sway(name, getattr(p, f"{name}_strength"), getattr(p, f"{name}_period"),
-                getattr(p, f"{name}_gustiness"))
+                getattr(p, f"{name}_gustiness"), getattr(p, f"{name}_speed"))
 
 
 def gust_envelope(t: float, gustiness: float) -> float:
@@ -109,11 +111,18 @@ def rest_space_axes(bones: Skeleton, axis) -> np.ndarray:
     return local_axis
 
 
-def build_wind(bones: Skeleton, p: TreeGrowthProperties, sway: Sway | None = None) -> WindKeys:
-    """The keys of one wind clip (default: Breeze, the chapter's loop)."""
+def build_wind(bones: Skeleton, p: TreeGrowthProperties, sway: Sway | None = None,
+               nodes: Nodes | None = None, place=(0.0, 0.0, 0.0)) -> WindKeys:
+    """The keys of one wind clip (default: Breeze, the chapter's loop), by ``wind_model``:
+    the chapter's sway here, or the layered wind (core/motion/layered_wind.py, which needs
+    the ``nodes`` and the tree's world ``place``). Both turn each bone about up x wind."""
     sway = sway or breeze(p)
     axis = sway_axis(p.wind_direction)
     local_axis = rest_space_axes(bones, axis)
+    if p.wind_model == "layered":
+        wind = layered_wind.Wind(speed=sway.speed, gustiness=sway.gustiness, loop=sway.loop)
+        return layered_wind.build_layered_wind(bones, nodes, p, sway.name, wind, axis,
+                                               local_axis, place)
     cos, sin = sway_half_angle_cos_sin(bones.iteration, p, sway)
     quats = np.empty(cos.shape + (4,))
     quats[..., 0] = cos

@@ -1,0 +1,216 @@
+"""The layered wind (issue 31, docs/wind.md), measured on its baked keys: the loop closes,
+a twig tip moves in three bands, a bone's frequency falls with the length it carries,
+siblings are out of step and twigs in step with the trunk, the lean grows as U^1..1.5, a
+storm moves branches more than twigs, and a gust crosses a row of trees at the wind speed.
+The test tree is the issue's: the oak, seed 2. tests/helpers/wind_measure.py reads the keys
+as an exporter would; nothing here calls the model's own code."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from tests.helpers import wind_measure as wm
+from treegen_addon.core import TreeGrowthProperties, build_tree
+from treegen_addon.core.grove import build_grove
+from treegen_addon.formats import presets
+
+FPS = 24.0
+
+
+@pytest.fixture(scope="module")
+def oak():
+    p = dataclasses.replace(presets.load_preset("oak"), seed=2, wind_model="layered",
+                            animation_clips="calm,breeze,storm")
+    return build_tree(p)
+
+
+def angles(model, name):
+    clip = next(c for c in model.clips if c.name == name)
+    local = wm.local_angles(clip, model.bones, model.params.wind_direction)
+    return local, wm.world_angles(local, model.bones.parent), clip.period
+
+
+def test_every_clip_loops_with_value_and_slope_continuous(oak):
+    """The last key is the first, and the keys repeated loop after loop are band-limited:
+    nothing above 4 Hz in their spectrum, which a jump in value or slope at the seam would
+    spread up to the 12 Hz Nyquist limit. The budget stated in docs/wind.md: 24 keys a
+    second (a key a frame at 24 fps, six per cycle at 4 Hz); faster flutter is shader data."""
+    for clip in oak.clips:
+        q = clip.quaternions
+        assert np.array_equal(q[:, 0], q[:, -1]), clip.name
+        assert clip.times[0] == 0.0 and clip.times[-1] == pytest.approx(clip.period)
+        keys = q.shape[1] - 1
+        assert keys == math.ceil(clip.period * 24 - 1e-9), clip.name
+        local, _, loop = angles(oak, clip.name)
+        f, power = wm.power(local, loop)
+        assert power[:, f > 4.0 + 1e-9].sum() <= 1e-20 * power.sum(), clip.name
+
+
+def test_twig_tips_move_in_three_bands(oak):
+    """Trunk band 0.5-1.5 f_T, branches 1.5-4.5 f_T, twigs above: each at least 10% of a
+    twig tip's rotation energy, on every twig tip."""
+    _, world, loop = angles(oak, "breeze")
+    f_t = wm.trunk_frequency(oak)
+    tips = wm.twig_tips(oak)
+    assert len(tips) > 50
+    f, power = wm.power(world[tips], loop)
+    total = power.sum(axis=1)
+    shares = [power[:, (f >= lo) & (f <= hi)].sum(axis=1) / total
+              for lo, hi in ((0.5 * f_t, 1.5 * f_t), (1.5 * f_t + 1e-9, 4.5 * f_t),
+                             (4.5 * f_t + 1e-9, 12.0))]
+    assert (np.min(shares, axis=0) >= 0.10).all(), np.median(shares, axis=1)
+
+
+def test_each_band_is_broadband_not_one_tone(oak):
+    """No single spectral line holds more than half of a band's energy at a twig tip."""
+    _, world, loop = angles(oak, "breeze")
+    f_t = wm.trunk_frequency(oak)
+    f, power = wm.power(world[wm.twig_tips(oak)], loop)
+    for lo, hi in ((0.5 * f_t, 1.5 * f_t), (1.5 * f_t + 1e-9, 4.5 * f_t), (4.5 * f_t, 12.0)):
+        inside = power[:, (f >= lo) & (f <= hi)]
+        assert np.median(inside.max(axis=1) / inside.sum(axis=1)) < 0.5, (lo, hi)
+
+
+def test_dominant_frequency_falls_with_the_length_a_bone_carries(oak):
+    local, _, loop = angles(oak, "breeze")
+    f, power = wm.power(local, loop)
+    dominant = f[np.argmax(power, axis=1)]
+    rho = wm.spearman(dominant, wm.carried_length(oak.bones))
+    assert rho <= -0.6, rho
+
+
+def test_siblings_out_of_step_once_their_parents_motion_is_removed(oak):
+    local, _, loop = angles(oak, "breeze")
+    turns = wm.branch_turns(local, oak.bones)
+    siblings = {}
+    for branch, parent in wm.branch_parent_bone(oak.bones).items():
+        if parent >= 0:
+            siblings.setdefault(parent, []).append(branch)
+    r = [abs(wm.pearson(turns[a], turns[b]))
+         for group in siblings.values() for i, a in enumerate(group) for b in group[i + 1:]]
+    assert len(r) > 30
+    assert np.median(r) < 0.5 and np.percentile(r, 90) < 0.5, (np.median(r), max(r))
+
+
+def test_twigs_move_with_the_trunk_top_on_the_trunk_band(oak):
+    _, world, loop = angles(oak, "breeze")
+    f_t = wm.trunk_frequency(oak)
+    top = wm.band(world[wm.trunk_top(oak)], loop, 0.0, 1.5 * f_t)
+    r = [wm.pearson(wm.band(world[t], loop, 0.0, 1.5 * f_t), top) for t in wm.twig_tips(oak)]
+    assert min(r) > 0.8, min(r)
+
+
+def test_mean_pose_leans_downwind_growing_as_u_to_1_to_1_5(oak):
+    p = oak.params
+    lean = {name: angles(oak, name)[1].mean(axis=1) for name in ("calm", "breeze", "storm")}
+    root = oak.bones.parent < 0
+    for name, mean in lean.items():
+        assert (mean[~root] > 0.0).all(), name     # every bone above the base, downwind
+    ratio = lean["storm"].mean() / lean["breeze"].mean()
+    speeds = p.storm_speed / p.wind_speed
+    assert speeds ** 1.0 <= ratio <= speeds ** 1.5, (ratio, speeds)
+    assert lean["breeze"].mean() > lean["calm"].mean()
+    # The lean outgrows the sway: its ratio to the trunk top's RMS sway rises with the wind.
+    top = wm.trunk_top(oak)
+    ratios = [angles(oak, n)[1][top].mean() / angles(oak, n)[1][top].std()
+              for n in ("calm", "breeze", "storm")]
+    assert ratios[0] < ratios[1] < ratios[2], ratios
+
+
+def test_a_storm_moves_the_branch_layer_more_than_the_twig_layer(oak):
+    f_t = wm.trunk_frequency(oak)
+    tips = wm.twig_tips(oak)
+
+    def rms(name, lo, hi):
+        _, world, loop = angles(oak, name)
+        return np.sqrt(np.mean(wm.band(world[tips], loop, lo, hi) ** 2))
+
+    branch = rms("storm", 1.5 * f_t, 4.5 * f_t) / rms("breeze", 1.5 * f_t, 4.5 * f_t)
+    twig = rms("storm", 4.5 * f_t, 12.0) / rms("breeze", 4.5 * f_t, 12.0)
+    assert branch > twig > 1.0, (branch, twig)
+
+
+def test_wind_direction_turns_the_lean(oak):
+    """Another wind direction: the same layered tree leans about that direction's axis."""
+    p = dataclasses.replace(oak.params, wind_direction=(1.0, 0.0, 0.0),
+                            animation_clips="breeze")
+    turned = build_tree(p)
+    local = wm.local_angles(turned.clips[0], turned.bones, (1.0, 0.0, 0.0))
+    assert wm.world_angles(local, turned.bones.parent).mean() > 0.0
+
+
+ROW = dict(max_iteration_count=12, wind_model="layered", animation_clips="breeze,storm",
+           grove_positions="0,0; 0,3.5; 0,7; 0,10.5; 0,14", seed=4)
+
+
+@pytest.fixture(scope="module")
+def row():
+    return [m for m, _ in build_grove(TreeGrowthProperties(**ROW))]
+
+
+def test_a_gust_crosses_the_row_at_the_wind_speed(row):
+    """Trees 3.5 m apart downwind: the storm's gust reaches each d / U later (within a
+    frame), read from the slow part of each trunk top's bend."""
+    p = row[0].params
+    slow = []
+    for m in row:
+        _, world, loop = angles(m, "storm")
+        slow.append(wm.band(world[wm.trunk_top(m)], loop, 0.0, 0.26))
+    keys = slow[0].shape[-1]
+    fine = 16 * keys
+    for i in range(1, len(row)):
+        xcorr = np.fft.irfft(np.fft.rfft(slow[i]) * np.conj(np.fft.rfft(slow[0])), n=fine)
+        lag = np.argmax(xcorr) / fine * loop
+        expected = (row[i].stats["grove_place"][1] - row[0].stats["grove_place"][1]) \
+            / p.storm_speed
+        assert abs(lag - expected) <= 1.0 / FPS, (i, lag, expected)
+
+
+def test_a_gust_rises_faster_than_it_falls(row):
+    """The storm's keys less the same tree's at half the gustiness: half the gust alone,
+    which rises faster than it falls and has nothing above its third harmonic."""
+    calm_gusts = dataclasses.replace(row[0].params, storm_gustiness=0.3,
+                                     animation_clips="storm")
+    still = build_tree(calm_gusts)
+    _, gusty, loop = angles(row[0], "storm")
+    _, even, _ = angles(still, "storm")
+    gust = (gusty - even)[wm.trunk_top(row[0])]
+    assert abs(gust.mean()) < 1e-3 * np.abs(gust).max()       # the mean pose is the lean
+    slope = np.diff(np.concatenate([gust, gust[:1]]))
+    assert slope.max() > 1.5 * -slope.min(), (slope.max(), slope.min())
+    f, power = wm.power(gust, loop)
+    crest = row[0].params.wind_gusts / loop
+    assert power[f > 3 * crest + 1e-9].sum() < 1e-20 * power.sum()
+
+
+def test_trees_the_gust_does_not_join_are_out_of_step(row):
+    """Breeze has no gusts (wind_gustiness 0): neighbours' trunks sway out of step."""
+    tops = [angles(m, "breeze")[1][wm.trunk_top(m)] for m in row]
+    r = [abs(wm.pearson(tops[i], tops[j])) for i in range(5) for j in range(i + 1, 5)]
+    assert np.median(r) < 0.5, r
+
+
+def test_the_chapter_wind_ignores_the_layered_parameters():
+    base = TreeGrowthProperties(seed=3, animation_clips="calm,breeze,storm")
+    other = dataclasses.replace(base, wind_speed=20.0, calm_speed=9.0, storm_speed=40.0,
+                                wind_lean=30.0, wind_drag_exponent=2.0, wind_gusts=5)
+    for a, b in zip(build_tree(base).clips, build_tree(other).clips):
+        assert np.array_equal(a.quaternions, b.quaternions) and a.name == b.name
+
+
+def test_layered_keys_are_the_same_every_time():
+    p = TreeGrowthProperties(seed=5, wind_model="layered", max_iteration_count=12)
+    a, b = build_tree(p).clips[0], build_tree(p).clips[0]
+    assert np.array_equal(a.quaternions, b.quaternions)
+
+
+@pytest.mark.parametrize("field, value", [("wind_model", "breezy"), ("wind_speed", -1.0),
+                                          ("storm_speed", float("nan")), ("wind_gusts", 0),
+                                          ("wind_drag_exponent", 9.0)])
+def test_bad_layered_parameters_are_refused_by_name(field, value):
+    with pytest.raises(ValueError, match=field):
+        TreeGrowthProperties(**{field: value}).validate()

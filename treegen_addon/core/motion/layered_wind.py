@@ -1,0 +1,351 @@
+"""The layered wind model (``wind_model = "layered"``): a mean lean into the wind, sway in
+layers (trunk, branches, twigs) and gusts that travel across a grove, baked as the same
+per-bone angle keys about up x wind that the chapter's model bakes (core/motion/wind.py), so
+every writer and exporter plays it unchanged. docs/wind.md has the model, its sources
+(SpeedTree's layers, Pivot Painter 2's per-level pivots, Stam's spectral synthesis) and
+what it measures.
+
+Every bone belongs to one branch (the trunk is a branch too). A branch's own motion, the
+turn of its tip relative to its base, is shared among its bones in proportion to their
+length (a uniform bend: a branch bends as far whether it has 3 bones or 10). The bones'
+rotations are local, so a child rides on everything its parents do: a twig's world angle is
+the trunk's sway plus each branch's on the way out plus its own.
+
+Per branch, about the one axis up x wind:
+
+    turn(t) = lean(U) (1 + G gust(t)) + sway(U) s(t)
+
+* ``lean(U)``: the mean bend, ``wind_lean`` at 10 m/s, scaled by (U / 10) ** drag exponent
+  (plant drag grows as U^1 to U^1.5: Barois & de Langre 2013).
+* ``s(t)``: unit-RMS broadband sway, drawn by spectral synthesis on the loop's frequency
+  grid k / T (so it loops exactly, value and slope): per bin the power of a damped
+  oscillator at the branch's natural frequency driven by a wind spectrum falling as
+  f^(-5/3) (Kaimal's inertial range), and a phase from a hash of the branch's base position
+  in world space (neighbours and neighbouring trees are out of step). Below half the natural
+  frequency the bin is empty: the parents' layers and the lean carry the slow motion.
+* Frequencies: the trunk 490 d / H^2 Hz (Milne 1991; d at breast height), held within
+  TRUNK_HZ; a branch 2-4 times that, higher as the length it carries is shorter
+  (elastic similarity, f ~ L^-1/2), jittered per branch; bones at the ends of chains add a
+  twig layer at TWIG_HZ. Nothing above BONE_TOP_HZ is keyed (leaf flutter is for the shader
+  data, core/motion/vertex_wind.py).
+* Amplitudes: the trunk's and branches' sway grow as U, the twigs' as sqrt(U) (flutter
+  depends only weakly on wind speed: Tadrist et al. 2018), so a storm moves the branches
+  more than the twigs, and the lean (U^1.3 by default) outgrows the sway.
+* ``gust(t)``: ``wind_gusts`` crests a loop, each a fast rise and a slow fall (three terms of
+  a sawtooth's series, smoothed), mean 0 so the mean pose is the lean; it travels downwind
+  at the wind speed, in world space: a tree d metres further downwind meets it d / U later.
+  G is the clip's gustiness. The gust surges the lean (the trees bow one after another);
+  the sway keeps its size.
+
+Numbers are computed so the keys are the same bit for bit wherever they are built: the
+trigonometry with libm (``math``), per spectral bin and per key (numpy's differs between
+builds), and the sums as elementwise numpy additions in a fixed order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import Nodes, Skeleton, WindKeys
+from ..params import TreeGrowthProperties
+
+REFERENCE_SPEED = 10.0          # m/s at which wind_lean is the trunk's lean
+TRUNK_HZ = (0.15, 0.6)          # trunk frequency bounds: open-grown broadleaves sway at
+                                # 0.26-0.56 Hz, conifers ~0.35 Hz; the top keeps the branch
+                                # band (2-4x) below the twig layer
+BRANCH_RATIO = (2.0, 4.0)       # branch frequency over the trunk's (cantilever scaling)
+FREQUENCY_JITTER = 0.1          # a branch's frequency varies by +-10% (hash of its position)
+TWIG_HZ = 3.2                   # the twig layer at the ends of chains
+BONE_TOP_HZ = 4.0               # the highest frequency bone keys carry
+KEYS_PER_CYCLE = 6              # at BONE_TOP_HZ: 24 keys a second (a key a frame at 24 fps)
+MAX_KEYS = 4800                 # a longer loop is keyed more sparsely (and its top lower)
+DAMPING = {"trunk": 0.12, "branch": 0.15, "twig": 0.25}   # damping ratios (>= 0.08: Moore
+                                                          # & Maguire 2004)
+HIGH_PASS = 0.5                 # a layer's bins start at this share of its frequency,
+TRUNK_BAND = 1.5                # and a branch's or twig's above this many trunk frequencies:
+                                # slower, it moves with the trunk (large eddies are coherent)
+SPECTRUM_SLOPE = -5.0 / 3.0     # the driving wind spectrum's slope (Kaimal, inertial range)
+# Sway RMS of each layer at REFERENCE_SPEED, as a share of wind_lean, and its growth with U.
+SWAY = {"trunk": (0.8, 1.0), "branch": (0.45, 1.0), "twig": (0.4, 0.5)}
+BRANCH_LEAN = 0.6               # a branch's lean (its tip against its base) over the trunk's
+ORDER_FALLOFF = 0.6             # each branch order sways this much less than the one it grows
+                                # on, so a twig's branch band stays bounded however deep it is
+GUST_HARMONICS = 3              # terms of a gust's series: a rise about a third as long as
+                                # the fall, smooth, and far below the bone band's top
+BREAST_HEIGHT = 1.3             # m: where the trunk's diameter is taken (or at 10% of height)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What the layered wind reads off a skeleton once, shared by every clip."""
+
+    branch_of_bone: np.ndarray      # (B,) index into the branches below
+    weight: np.ndarray              # (B,) the bone's share of its branch's turn
+    is_trunk: np.ndarray            # (nb,) bool per branch
+    frequency: np.ndarray           # (nb,) natural frequency of each branch (Hz)
+    branch_key: np.ndarray          # (nb,) uint64 hash of the branch's first bone's middle
+    order: np.ndarray               # (nb,) branch order (0: a trunk)
+    twig: np.ndarray                # (B,) bool: the bone carries a twig layer
+    bone_key: np.ndarray            # (B,) uint64 hash of the bone's middle (world space)
+    trunk_hz: float
+
+
+# --- Hashes (exact integer arithmetic: the same everywhere) --------------------------------
+
+_MASK = np.uint64(0xFFFFFFFFFFFFFFFF)
+
+
+def _mix(x: np.ndarray) -> np.ndarray:
+    """splitmix64's finaliser: every input bit reaches every output bit."""
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def position_keys(points: np.ndarray) -> np.ndarray:
+    """(n,) uint64 per world position (n, 3), from its millimetres."""
+    mm = np.round(np.asarray(points, np.float64) * 1000.0).astype(np.int64).view(np.uint64)
+    h = np.full(len(mm), np.uint64(0x9E3779B97F4A7C15))
+    with np.errstate(over="ignore"):
+        for axis in range(3):
+            h = _mix(h ^ mm[:, axis])
+    return h
+
+
+def unit_hash(keys: np.ndarray, salt: int) -> np.ndarray:
+    """[0, 1) per key and salt."""
+    with np.errstate(over="ignore"):
+        h = _mix(keys ^ _mix(np.full(len(keys), np.uint64(salt))))
+    return (h >> np.uint64(11)).astype(np.float64) / float(1 << 53)
+
+
+# --- The skeleton's layout -----------------------------------------------------------------
+
+def carried_length(bones: Skeleton) -> np.ndarray:
+    """(B,) the summed length of each bone and every bone it carries (parents precede
+    their children, so one backward pass adds each bone into its parent)."""
+    carried = np.linalg.norm(bones.tail - bones.head, axis=1)
+    for b in range(len(bones) - 1, -1, -1):
+        if bones.parent[b] >= 0:
+            carried[bones.parent[b]] += carried[b]
+    return carried
+
+
+def trunk_frequency(bones: Skeleton, nodes: Nodes) -> float:
+    """490 d / H^2 Hz (d the trunk's diameter at breast height, H the tree's height, in
+    metres), held within TRUNK_HZ."""
+    height = max(float(np.max(bones.tail[:, 2])), 1e-3)
+    trunk = np.flatnonzero(nodes.order[bones.node] == 0)
+    breast = min(BREAST_HEIGHT, 0.1 * height)
+    above = trunk[bones.head[trunk, 2] >= breast]
+    at = above[np.argmin(bones.head[above, 2])] if len(above) else trunk[0]
+    diameter = float(nodes.dimensions[bones.node[at], :2].sum())
+    return min(max(490.0 * diameter / height**2, TRUNK_HZ[0]), TRUNK_HZ[1])
+
+
+def layout_of(bones: Skeleton, nodes: Nodes, place) -> Layout:
+    """The branches, weights and frequencies of the layered wind on ``bones``, standing at
+    ``place`` (world position of the tree's origin)."""
+    branches, branch_of_bone = np.unique(bones.branch, return_inverse=True)
+    branch_of_bone = branch_of_bone.reshape(-1)
+    length = np.maximum(np.linalg.norm(bones.tail - bones.head, axis=1), 1e-9)
+    total = np.zeros(len(branches))
+    np.add.at(total, branch_of_bone, length)
+    base = np.full(len(branches), -1)
+    for b in range(len(bones) - 1, -1, -1):        # the first bone of each branch
+        base[branch_of_bone[b]] = b
+    is_trunk = nodes.order[bones.node[base]] == 0
+    # The trunk, forks and all, bends as one: its share per bone is the bone's length over
+    # the longest trunk path, so no fork doubles the trunk's turn.
+    on_trunk = is_trunk[branch_of_bone]
+    reach = length.copy()
+    for b in range(len(bones)):
+        if bones.parent[b] >= 0 and on_trunk[b]:
+            reach[b] += reach[bones.parent[b]]
+    weight = np.where(on_trunk, length / float(reach[on_trunk].max()),
+                      length / total[branch_of_bone])
+    # The middle of a bone, not its head: sibling branches start at one point.
+    world = (np.asarray(bones.head, np.float64) + bones.tail) / 2.0 + np.asarray(place,
+                                                                              np.float64)
+    branch_key = position_keys(world[base])
+    # One trunk signal a tree (from its root's position), shared by every fork of it.
+    branch_key[is_trunk] = position_keys(np.asarray(place, np.float64)[None, :])[0]
+    bone_key = position_keys(world)
+    order = nodes.order[bones.node[base]]
+    height = max(float(np.max(bones.tail[:, 2])), 1e-3)
+    carried = carried_length(bones)
+    f_trunk = trunk_frequency(bones, nodes)
+    jitter = 1.0 + FREQUENCY_JITTER * (2.0 * unit_hash(branch_key, 1) - 1.0)
+    ratio = np.clip(np.sqrt(height / np.maximum(carried[base], 1e-9)), *BRANCH_RATIO)
+    frequency = np.where(is_trunk, f_trunk, f_trunk * ratio * jitter)
+    has_child = np.zeros(len(bones), bool)
+    has_child[bones.parent[bones.parent >= 0]] = True
+    twig = ~has_child & ~is_trunk[branch_of_bone]
+    return Layout(branch_of_bone=branch_of_bone, weight=weight, is_trunk=is_trunk,
+                  frequency=frequency, branch_key=branch_key, order=order, twig=twig,
+                  bone_key=bone_key, trunk_hz=f_trunk)
+
+
+# --- Time ----------------------------------------------------------------------------------
+
+def key_count(loop: float) -> int:
+    """Keys over one loop, the closing key not counted: KEYS_PER_CYCLE at BONE_TOP_HZ, at
+    most MAX_KEYS."""
+    return max(8, min(MAX_KEYS, int(math.ceil(loop * BONE_TOP_HZ * KEYS_PER_CYCLE))))
+
+
+def top_bin(loop: float, keys: int) -> int:
+    """The highest bin k (frequency k / loop) keyed: BONE_TOP_HZ, or lower when the loop is
+    keyed more sparsely than KEYS_PER_CYCLE there."""
+    return max(1, int(math.floor(min(BONE_TOP_HZ * loop, keys / KEYS_PER_CYCLE))))
+
+
+def cos_table(keys: int) -> list:
+    """cos(2 pi j / keys) for j = 0 .. keys - 1, with libm: bin k at key j is entry k j mod
+    keys (and the sine a quarter-turn back)."""
+    return [math.cos(2.0 * math.pi * j / keys) for j in range(keys)]
+
+
+def gust_envelope(keys: int, crests: int, lag_share: float, top: int) -> np.ndarray:
+    """(keys,) the gust at each key, in [-1, 1] with mean 0 over the loop, arriving
+    ``lag_share`` of the loop late: ``crests`` gusts a loop, each a fast rise and a slow fall
+    - the first GUST_HARMONICS terms of a sawtooth's series (sum of sin(2 pi n u) / n),
+    Lanczos-smoothed so it does not ring, none above bin ``top``."""
+    terms = [n for n in range(1, GUST_HARMONICS + 1) if n * crests <= top]
+    sigma = {n: math.sin(math.pi * n / (GUST_HARMONICS + 1)) / (math.pi * n / (GUST_HARMONICS + 1))
+             for n in terms}
+    values = []
+    for j in range(keys):
+        u = (j / keys - lag_share) * crests
+        values.append(math.fsum(sigma[n] * math.sin(2.0 * math.pi * n * u) / n for n in terms))
+    peak = max(abs(v) for v in values) or 1.0
+    return np.array(values) / peak
+
+
+# --- Sway ----------------------------------------------------------------------------------
+
+def bin_amplitudes(frequency: float, zeta: float, loop: float, top: int,
+                   floor: float = 0.0) -> list:
+    """Per bin k = 1 .. top the amplitude of a unit-RMS sway at ``frequency``: the power of a
+    damped oscillator driven by a f^(-5/3) spectrum, none below HIGH_PASS of the frequency
+    or below ``floor`` Hz."""
+    power = []
+    for k in range(1, top + 1):
+        r = k / loop / frequency
+        if r < HIGH_PASS or k / loop < floor:
+            power.append(0.0)
+            continue
+        response = 1.0 / ((1.0 - r * r) ** 2 + (2.0 * zeta * r) ** 2)
+        power.append(math.pow(r, SPECTRUM_SLOPE) * response)
+    total = math.fsum(power)
+    if total <= 0.0:            # the band lies above what the keys carry
+        return [0.0] * top
+    return [math.sqrt(2.0 * p / total) for p in power]
+
+
+def sway_signals(frequencies, zetas, floors, keys_hash, salt: int, loop: float, keys: int,
+                 top: int, table: list) -> np.ndarray:
+    """(n, keys) unit-RMS looping sways, one per frequency (n,), with phases drawn from
+    ``keys_hash`` (n,) uint64 and ``salt``: sum over bins of a_k cos(2 pi k j / keys + phi_k)
+    = a_k (cos phi_k cos_kj - sin phi_k sin_kj)."""
+    n = len(frequencies)
+    out = np.zeros((n, keys))
+    if n == 0:
+        return out
+    amps = np.array([bin_amplitudes(float(f), float(z), loop, top, float(low))
+                     for f, z, low in zip(frequencies, zetas, floors)]).reshape(n, top)
+    quarter = keys // 4 if keys % 4 == 0 else None
+    j = np.arange(keys)
+    for k in range(1, top + 1):
+        a = amps[:, k - 1]
+        if not a.any():
+            continue
+        phase = unit_hash(keys_hash, salt * 1000003 + k) * (2.0 * math.pi)
+        c = np.array([math.cos(x) for x in phase.tolist()]) * a
+        s = np.array([math.sin(x) for x in phase.tolist()]) * a
+        idx = (k * j) % keys
+        cos_kj = np.array([table[i] for i in idx.tolist()])
+        if quarter is not None:
+            sin_kj = np.array([table[(i - quarter) % keys] for i in idx.tolist()])
+        else:
+            sin_kj = np.array([math.sin(2.0 * math.pi * i / keys) for i in idx.tolist()])
+        out += c[:, None] * cos_kj[None, :]
+        out -= s[:, None] * sin_kj[None, :]
+    return out
+
+
+@dataclass(frozen=True)
+class Wind:
+    """One layered clip's wind: speed (m/s), gustiness, loop length (s)."""
+
+    speed: float
+    gustiness: float
+    loop: float
+
+
+def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
+                 place) -> tuple[np.ndarray, int]:
+    """(B, keys + 1) local angles in degrees over one loop (the last key is the first), and
+    the keyed top bin."""
+    keys = key_count(wind.loop)
+    top = top_bin(wind.loop, keys)
+    table = cos_table(keys)
+    ratio = wind.speed / REFERENCE_SPEED
+    lean = p.wind_lean * math.pow(ratio, p.wind_drag_exponent)
+
+    def sway(layer):
+        share, exponent = SWAY[layer]
+        return p.wind_lean * share * math.pow(ratio, exponent)
+
+    zetas = np.where(layout.is_trunk, DAMPING["trunk"], DAMPING["branch"])
+    floors = np.where(layout.is_trunk, 0.0, TRUNK_BAND * layout.trunk_hz)
+    branch_sway = sway_signals(layout.frequency, zetas, floors, layout.branch_key, 2,
+                               wind.loop, keys, top, table)
+    falloff = np.array([math.pow(ORDER_FALLOFF, max(int(o) - 1, 0))
+                        for o in layout.order.tolist()])
+    amplitude = np.where(layout.is_trunk, sway("trunk"), sway("branch") * falloff)
+    branch_lean = np.where(layout.is_trunk, lean, lean * BRANCH_LEAN)
+    # The gust arrives when it has travelled from the origin along the wind to the tree.
+    direction = np.asarray(p.wind_direction, np.float64)
+    along = float(np.asarray(place, np.float64) @ direction) / math.sqrt(float(direction @ direction))
+    lag_share = along / max(wind.speed, 1e-6) / wind.loop
+    gust = wind.gustiness * gust_envelope(keys, p.wind_gusts, lag_share, top)
+    # The gust surges the lean (the trees bow as it passes); the sway keeps its size, so its
+    # bands stay where the frequencies put them.
+    turn = (branch_lean[:, None] * (1.0 + gust)[None, :]
+            + amplitude[:, None] * branch_sway)
+    angles = layout.weight[:, None] * turn[layout.branch_of_bone]
+    twigs = np.flatnonzero(layout.twig)
+    if len(twigs):
+        twig_sway = sway_signals(np.full(len(twigs), TWIG_HZ),
+                                 np.full(len(twigs), DAMPING["twig"]),
+                                 np.full(len(twigs), TRUNK_BAND * layout.trunk_hz),
+                                 layout.bone_key[twigs], 3, wind.loop, keys, top, table)
+        angles[twigs] += sway("twig") * twig_sway
+    return np.concatenate([angles, angles[:, :1]], axis=1), top
+
+
+def half_angle_cos_sin(angles_deg: np.ndarray):
+    """cos and sin of half of each angle, with libm."""
+    flat = [math.radians(a) / 2.0 for a in angles_deg.reshape(-1).tolist()]
+    cos = np.array([math.cos(h) for h in flat]).reshape(angles_deg.shape)
+    sin = np.array([math.sin(h) for h in flat]).reshape(angles_deg.shape)
+    return cos, sin
+
+
+def build_layered_wind(bones: Skeleton, nodes: Nodes, p: TreeGrowthProperties, name: str,
+                       wind: Wind, axis: np.ndarray, local_axis: np.ndarray,
+                       place=(0.0, 0.0, 0.0)) -> WindKeys:
+    """The keys of one layered wind clip on ``bones``, the tree standing at ``place``."""
+    layout = layout_of(bones, nodes, place)
+    angles, _ = layer_angles(layout, p, wind, place)
+    cos, sin = half_angle_cos_sin(angles)
+    quats = np.empty(cos.shape + (4,))
+    quats[..., 0] = cos
+    quats[..., 1:] = local_axis[:, None, :] * sin[..., None]
+    keys = angles.shape[1]
+    times = np.arange(keys) / (keys - 1) * wind.loop
+    return WindKeys(times=times, quaternions=quats, period=wind.loop, axis=axis, name=name)
