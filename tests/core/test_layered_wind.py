@@ -214,3 +214,32 @@ def test_layered_keys_are_the_same_every_time():
 def test_bad_layered_parameters_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         TreeGrowthProperties(**{field: value}).validate()
+
+
+LAYERED_DIGEST = r"""
+import hashlib, bpy
+from treegen_addon.core import TreeGrowthProperties
+from treegen_addon.core.grove import build_grove
+h = hashlib.sha256()
+p = TreeGrowthProperties(seed=5, max_iteration_count=16, two_split_chance=30,
+                         wind_model="layered", animation_clips="calm,breeze,storm",
+                         wind_gustiness=0.3, grove_positions="0,0; 1.5,4")
+for m, _ in build_grove(p):
+    for clip in m.clips:
+        h.update(clip.times.tobytes())
+        h.update(clip.quaternions.tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_layered_keys_are_identical_under_every_blender_line():
+    import subprocess
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    pythons = [root / ".venv" / "bin" / "python", root / ".venv42" / "bin" / "python"]
+    missing = [str(p) for p in pythons if not p.exists()]
+    assert not missing, f"both venvs are needed (make test creates them): {missing}"
+    digests = {subprocess.run([str(p), "-c", LAYERED_DIGEST], cwd=root, capture_output=True,
+                              text=True, check=True, timeout=300).stdout.strip()
+               for p in pythons}
+    assert len(digests) == 1 and len(next(iter(digests))) == 64, digests
