@@ -154,7 +154,8 @@ def row():
 
 def test_a_gust_crosses_the_row_at_the_wind_speed(row):
     """Trees 3.5 m apart downwind: the storm's gust reaches each d / U later (within a
-    frame), read from the slow part of each trunk top's bend."""
+    frame), read from the slow part of each trunk top's bend (the peak of its circular
+    cross-correlation with the first tree's, interpolated 16 times finer than the keys)."""
     p = row[0].params
     slow = []
     for m in row:
@@ -167,7 +168,10 @@ def test_a_gust_crosses_the_row_at_the_wind_speed(row):
         lag = np.argmax(xcorr) / fine * loop
         expected = (row[i].stats["grove_place"][1] - row[0].stats["grove_place"][1]) \
             / p.storm_speed
-        assert abs(lag - expected) <= 1.0 / FPS, (i, lag, expected)
+        # The gusts repeat every loop / wind_gusts seconds: a lag is known up to that.
+        spacing = loop / p.wind_gusts
+        off = (lag - expected + spacing / 2) % spacing - spacing / 2
+        assert abs(off) <= 1.0 / FPS, (i, lag, expected)
 
 
 def test_a_gust_rises_faster_than_it_falls(row):
@@ -243,3 +247,12 @@ def test_layered_keys_are_identical_under_every_blender_line():
                               text=True, check=True, timeout=300).stdout.strip()
                for p in pythons}
     assert len(digests) == 1 and len(next(iter(digests))) == 64, digests
+
+
+def test_exact_cos_sin_is_libms_within_a_few_ulps():
+    from treegen_addon.core.motion.layered_wind import exact_cos_sin
+    x = np.linspace(-7.0, 7.0, 20001)
+    c, s = exact_cos_sin(x)
+    want_c = np.array([math.cos(v) for v in x])
+    want_s = np.array([math.sin(v) for v in x])
+    assert np.abs(c - want_c).max() < 1e-15 and np.abs(s - want_s).max() < 1e-15   # ~4 ulp

@@ -377,7 +377,7 @@ class TreeGrowthProperties:
     storm_speed: float = _p(
         14.0, "Layered wind: Storm's wind speed", section="Wind", unit="m/s", lo=0.1, hi=60.0)
     wind_lean: float = _p(
-        8.0, "Layered wind: the mean downwind lean of the trunk's top at 10 m/s (a branch "
+        6.0, "Layered wind: the mean downwind lean of the trunk's top at 10 m/s (a branch "
         "leans 0.6 of it against its base); the sway's size follows it", section="Wind",
         unit="deg", lo=0.0, hi=60.0)
     wind_drag_exponent: float = _p(

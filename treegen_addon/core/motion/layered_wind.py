@@ -38,8 +38,9 @@ Per branch, about the one axis up x wind:
   the sway keeps its size.
 
 Numbers are computed so the keys are the same bit for bit wherever they are built: the
-trigonometry with libm (``math``), per spectral bin and per key (numpy's differs between
-builds), and the sums as elementwise numpy additions in a fixed order.
+trigonometry with libm (``math``) per spectral bin and per key, or from a libm table and
+elementwise arithmetic (``exact_cos_sin``; numpy's own differs between builds), and the sums
+as elementwise numpy additions in a fixed order.
 """
 
 from __future__ import annotations
@@ -328,12 +329,32 @@ def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
     return np.concatenate([angles, angles[:, :1]], axis=1), top
 
 
+_STEPS = 4096                    # the table of exact_cos_sin: 2 pi / 4096 apart
+_TABLE = np.array([(math.cos(2.0 * math.pi * k / _STEPS), math.sin(2.0 * math.pi * k / _STEPS))
+                   for k in range(_STEPS)])
+
+
+def exact_cos_sin(x: np.ndarray):
+    """cos and sin of ``x`` (radians) the same on every numpy build: x = k h + r with h a
+    4096th of a turn, the table's libm values at k h turned by r through its Taylor series
+    (|r| <= h / 2 < 8e-4, so four terms are exact to well below a float's last bit), in
+    elementwise arithmetic only. numpy's own sin and cos are vectorised differently by
+    different builds; libm per element takes seconds on a 4,000-bone tree."""
+    x = np.asarray(x, np.float64)
+    h = 2.0 * math.pi / _STEPS
+    k = np.round(x / h)
+    r = x - k * h
+    r2 = r * r
+    cos_r = 1.0 - r2 / 2.0 + r2 * r2 / 24.0 - r2 * r2 * r2 / 720.0
+    sin_r = r * (1.0 - r2 / 6.0 + r2 * r2 / 120.0 - r2 * r2 * r2 / 5040.0)
+    row = _TABLE[k.astype(np.int64) % _STEPS]
+    c, s = row[..., 0], row[..., 1]
+    return c * cos_r - s * sin_r, s * cos_r + c * sin_r
+
+
 def half_angle_cos_sin(angles_deg: np.ndarray):
-    """cos and sin of half of each angle, with libm."""
-    flat = [math.radians(a) / 2.0 for a in angles_deg.reshape(-1).tolist()]
-    cos = np.array([math.cos(h) for h in flat]).reshape(angles_deg.shape)
-    sin = np.array([math.sin(h) for h in flat]).reshape(angles_deg.shape)
-    return cos, sin
+    """cos and sin of half of each angle (degrees)."""
+    return exact_cos_sin(angles_deg * (math.pi / 360.0))
 
 
 def build_layered_wind(bones: Skeleton, nodes: Nodes, p: TreeGrowthProperties, name: str,
