@@ -18,6 +18,11 @@ Besides one picture per preset (``preset_<id>.png``):
 * ``grow_strip.png``: the Grow clip at five moments, one camera framing the grown tree;
 * ``calm_storm.png``: the Calm clip (top row) against the Storm clip (bottom row) at the
   same four phases of a sway, framed and lined as the wind strip;
+* ``grove_gust.png``: a row of five trees downwind of each other in the layered wind's Storm
+  (``wind_model=layered``, docs/wind.md), seen from the side, at five moments a tree's
+  spacing over the wind speed apart: the gust front reaches one tree further each row, so
+  the trees bow one after another; a dashed plumb line at each foot, and a red bar from it
+  to the trunk's top (its length is the trunk's lean);
 * ``rig.png``: the armature over the mesh. Render engines do not draw bones, so each bone is
   built as a small octahedron (Blender's own bone shape) in an emissive colour, rendered in a
   second pass and laid over the mesh pass as Blender's "In Front" display does.
@@ -49,10 +54,14 @@ from treegen_addon.formats import presets  # noqa: E402
 from treegen_addon.blender import build, clip_tracks, preview, render_settings  # noqa: E402
 from treegen_addon.core.motion.wind import sway_of  # noqa: E402
 from tools.manual import gallery  # noqa: E402
+from tools.wind_plots import (GUST_GROVE, GUST_PRESET, GUST_SPACING, gust_shares,  # noqa: E402
+                              trunk_top)
 
 SIZE = (360, 480)                   # preset pictures, portrait
 STRIP_FRAME_SIZE = (208, 208)       # each frame of the wind strip
 RIG_SIZE = (420, 560)
+GUST_FRAME_SIZE = (640, 200)        # each row of the grove in a gust
+# The grove in a gust is tools/wind_plots.py's row (GUST_SPACING, GUST_GROVE), which plots it.
 WIND_TREE = "broadleaf"
 RIG_TREE = "lab_tree"
 WIND_PHASES = (0.0, 0.25, 0.5, 0.75)
@@ -295,13 +304,65 @@ def render_calm_storm(preset_id: str, out: Path, tmp: Path, samples: int) -> str
     return f"{target.name}: Calm frames {rows['calm']}, Storm frames {rows['storm']}"
 
 
-def draw_plumb_line(scene, cam, tile: np.ndarray, top: float):
-    """A dashed vertical line through the trunk's base (the tree's origin), in place, so
-    the crown's lean reads against it."""
+def render_grove_gust(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
+    """``grove_gust.png`` (see the module docstring). The first row is when the gust's share
+    of the first tree's bend (tools/wind_plots.py's ``gust_shares``) rises fastest; each
+    row after is a tree spacing over the wind speed later."""
+    scene = fresh_scene(samples)
+    params = presets.load_preset(preset_id).replace(**GUST_GROVE)
+    _, _, gust = gust_shares(params)[0]
+    trees = build.create_grove(bpy.context, params, location=(0.0, 0.0, 0.0))
+    fps = scene.render.fps / scene.render.fps_base
+    clip = trees[0][1].clips[0]
+    front = float(np.argmax(np.diff(np.r_[gust, gust[:1]]))) / len(gust) * clip.period
+    step = GUST_SPACING / params.storm_speed
+    frames = [scene.frame_start + round((front + k * step) % clip.period * fps)
+              for k in range(-1, 4)]
+    arms = [arm for arm, _ in trees]
+    clouds = []
+    for frame in frames:
+        scene.frame_set(frame)
+        clouds += [mesh_points(arm) for arm in arms]
+    cam = place_camera(scene, np.concatenate(clouds), GUST_FRAME_SIZE, azimuth_deg=-90.0,
+                       elevation_deg=5.0)
+    top = float(np.concatenate(clouds)[:, 2].max())
+    tiles = []
+    for i, frame in enumerate(frames):
+        scene.frame_set(frame)
+        tile = render_to_array(scene, tmp / f"gust_{i}.png")[..., :3]
+        for arm, model in trees:
+            foot = tuple(arm.location)[:2]
+            draw_plumb_line(scene, cam, tile, top, foot=foot)
+            tip = arm.matrix_world @ arm.pose.bones[model.bones.names[trunk_top(model)]].tail
+            draw_lean_bar(scene, cam, tile, foot, tip)
+        tiles.append(tile)
+    target = out / "grove_gust.png"
+    write_png(target, joined(tiles, axis=0))
+    return (f"{target.name}: frames {frames} of the {clip.period:g} s Storm, trees "
+            f"{GUST_SPACING:g} m apart, the gust {step:.2f} s from one to the next")
+
+
+def draw_lean_bar(scene, cam, tile: np.ndarray, foot, tip):
+    """A short bar at the height of ``tip`` (a trunk top, world space) from the plumb line
+    through ``foot`` to it: its length is how far the trunk leans."""
     from bpy_extras.object_utils import world_to_camera_view
     h, w, _ = tile.shape
-    base = world_to_camera_view(scene, cam, Vector((0.0, 0.0, 0.0)))
-    tip = world_to_camera_view(scene, cam, Vector((0.0, 0.0, top)))
+    at = world_to_camera_view(scene, cam, tip)
+    plumb = world_to_camera_view(scene, cam, Vector((foot[0], foot[1], tip.z)))
+    y = int(round((1.0 - at.y) * h))
+    x0, x1 = sorted((int(round(plumb.x * w)), int(round(at.x * w))))
+    for dy in (-1, 0, 1):
+        if 0 <= y + dy < h:
+            tile[y + dy, max(0, x0):min(w, x1 + 1)] = (0.85, 0.15, 0.1)
+
+
+def draw_plumb_line(scene, cam, tile: np.ndarray, top: float, foot=(0.0, 0.0)):
+    """A dashed vertical line through the trunk's base (the tree's origin, or ``foot``), in
+    place, so the crown's lean reads against it."""
+    from bpy_extras.object_utils import world_to_camera_view
+    h, w, _ = tile.shape
+    base = world_to_camera_view(scene, cam, Vector((foot[0], foot[1], 0.0)))
+    tip = world_to_camera_view(scene, cam, Vector((foot[0], foot[1], top)))
     y0, y1 = (1.0 - base.y) * h, (1.0 - tip.y) * h
     for y in range(max(0, int(y1)), min(h, int(y0) + 1)):
         if (y // 4) % 2:
@@ -420,7 +481,7 @@ def main(argv=None) -> int:
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--only", default="",
                         help="comma list of pictures: preset_<id>, species, wind_strip, rig, "
-                        "grow_strip, calm_storm")
+                        "grow_strip, calm_storm, grove_gust")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -432,7 +493,8 @@ def main(argv=None) -> int:
             if info.builtin]
     jobs += [("species", render_species_sheet, None), ("wind_strip", render_wind_strip, WIND_TREE),
              ("rig", render_rig, RIG_TREE), ("grow_strip", render_grow_strip, WIND_TREE),
-             ("calm_storm", render_calm_storm, WIND_TREE)]
+             ("calm_storm", render_calm_storm, WIND_TREE),
+             ("grove_gust", render_grove_gust, GUST_PRESET)]
     started = time.perf_counter()
     try:
         with tempfile.TemporaryDirectory(prefix="treegen-docs-") as tmp:

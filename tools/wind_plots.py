@@ -4,6 +4,10 @@
     .venv/bin/python tools/wind_plots.py [--preset oak] [--seed 2] [--out docs/images]
 
 The preset is grown with ``wind_model=layered`` and ``animation_clips=calm,breeze,storm``.
+``wind_grove.svg`` is a row of five broadleaves 6 m apart along the wind in the layered
+Storm (GUST_GROVE): each trunk top's bend over the loop, and the gust's share of it - the
+keys less those baked at half the gustiness, doubled (the bend is linear in the
+gustiness) - which reaches each tree a spacing over the wind speed after the one upwind.
 The twig tip is the branch's chain end farthest from the root; its
 rotation is its world angle about up x wind, the sum of its own key angle and its
 ancestors' (read from the baked keys, as an exporter would). The spectrum's bands are
@@ -24,12 +28,20 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from treegen_addon.core.build import build_tree  # noqa: E402
+from treegen_addon.core.grove import build_grove  # noqa: E402
 from treegen_addon.core.motion import layered_wind  # noqa: E402
 from treegen_addon.core.motion.sway_keys import sway_axes_and_angles  # noqa: E402
 from treegen_addon.core.motion.wind import rest_space_axes  # noqa: E402
 from treegen_addon.formats import presets  # noqa: E402
 
 WIDTH, HEIGHT = 640, 420
+# The grove in a gust (this plot's wind_grove.svg, render_docs_images.py's grove_gust.png):
+# five trees in a row along the wind (+Y), the layered Storm with three gusts a loop.
+GUST_PRESET = "broadleaf"
+GUST_SPACING = 6.0                  # m between the trees, along the wind
+GUST_GROVE = dict(seed=1, wind_model="layered", animation_clips="storm", storm_speed=8.0,
+                  storm_gustiness=1.0, wind_gusts=4,
+                  grove_positions="; ".join(f"0,{GUST_SPACING * i:g}" for i in range(5)))
 PANEL = (60, 20, 600, 170)          # x0, y0, x1, y1 of the time plot; the spectrum below
 BAND_COLOURS = ("#d9e8f5", "#e3f1dc", "#f7e6d4")
 
@@ -128,6 +140,63 @@ def plot(model, clip, tip: int) -> tuple[str, list]:
     return "\n".join(out) + "\n", shares
 
 
+def trunk_top(model) -> int:
+    trunk = np.flatnonzero(model.nodes.order[model.bones.node] == 0)
+    return int(trunk[np.argmax(model.bones.tail[trunk, 2])])
+
+
+def slow_part(signal: np.ndarray, loop: float, top_hz: float = 0.3) -> np.ndarray:
+    """The part of a looping signal below ``top_hz``."""
+    spectrum = np.fft.rfft(signal)
+    spectrum[np.fft.rfftfreq(len(signal), loop / len(signal)) > top_hz] = 0.0
+    return np.fft.irfft(spectrum, n=len(signal))
+
+
+def gust_shares(params) -> list:
+    """Per tree of the grove of ``params``: (its model, its trunk top's bend over the loop,
+    the gust's share of that bend), in degrees."""
+    full = build_grove(params)
+    half = build_grove(params.replace(storm_gustiness=params.storm_gustiness / 2.0))
+    out = []
+    for (model, _), (model_half, _) in zip(full, half):
+        top = trunk_top(model)
+        bend = world_angles(model, model.clips[0])[top]
+        out.append((model, bend, 2.0 * (bend - world_angles(model_half,
+                                                            model_half.clips[0])[top])))
+    return out
+
+
+def plot_row(rows) -> str:
+    """The SVG of the grove in a gust (``gust_shares``' rows, upwind on top)."""
+    row_h = 70
+    height = 40 + len(rows) * row_h + 20
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{height}">',
+           f'<rect width="{WIDTH}" height="{height}" fill="white"/>']
+    lo = min(float(min(b.min(), g.min())) for _, b, g in rows)
+    hi = max(float(max(b.max(), g.max())) for _, b, g in rows)
+    model = rows[0][0]
+    loop = model.clips[0].period
+    speed = model.params.storm_speed
+    out.append(_text(60, 16, f"A gust crossing {len(rows)} trees {GUST_SPACING:g} m apart "
+                     f"downwind (Storm, {speed:g} m/s): trunk-top bend (deg, thin) over"))
+    out.append(_text(60, 30, f"the {loop:g} s loop; thick: the gust's share, reaching each "
+                     f"tree {GUST_SPACING / speed:.2f} s after the one upwind"))
+    for i, (model, bend, gust) in enumerate(rows):
+        box = (60, 40 + i * row_h, 600, 40 + (i + 1) * row_h - 8)
+        t = np.arange(len(bend) + 1) / len(bend) * loop
+        out.append(f'<rect x="{box[0]}" y="{box[1]}" width="{box[2] - box[0]}" '
+                   f'height="{box[3] - box[1]}" fill="none" stroke="#ccc"/>')
+        out.append(_polyline(t, np.r_[bend, bend[0]], box, (0, loop), (lo, hi), "#9bb7d4",
+                             0.8))
+        out.append(_polyline(t, np.r_[gust, gust[0]], box, (0, loop), (lo, hi), "#1f4e79",
+                             2.0))
+        y = model.stats.get("grove_place", [0.0, 0.0])[1]
+        out.append(_text(box[0] - 4, (box[1] + box[3]) / 2 + 4, f"{y:g} m", "end"))
+    out.append(_text(600, height - 6, f"{loop:g} s", "end"))
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--preset", default="oak")
@@ -146,6 +215,10 @@ def main(argv=None) -> int:
         target = args.out / f"wind_{clip.name}.svg"
         target.write_text(svg, encoding="utf-8")
         print(f"{target}: band shares " + ", ".join(f"{100 * s:.0f}%" for s in shares))
+    rows = gust_shares(presets.load_preset(GUST_PRESET).replace(**GUST_GROVE))
+    target = args.out / "wind_grove.svg"
+    target.write_text(plot_row(rows), encoding="utf-8")
+    print(f"{target}: {len(rows)} trees")
     return 0
 
 

@@ -34,17 +34,29 @@ def chromium() -> str:
     return found
 
 
-def first_url(proc: subprocess.Popen, timeout: float) -> str:
-    """The URL `treegen view` prints first (read on a thread, so a hang cannot block)."""
+def first_url(proc: subprocess.Popen, timeout: float, lines: list | None = None) -> str:
+    """The URL `treegen view` prints first (read on a thread, so a hang cannot block). The
+    lines up to it are read a byte at a time, straight from the pipe, and appended to
+    ``lines``: a buffered reader would also swallow the lines printed just after it, which
+    ``communicate()`` (reading the pipe's descriptor itself) then never sees."""
     found: list[str] = []
     done = threading.Event()
+    lines = [] if lines is None else lines
 
     def read():
-        for line in proc.stdout:
-            m = re.search(r"http://127\.0\.0\.1:\d+/", line)
-            if m:
-                found.append(m.group(0))
+        fd, line = proc.stdout.fileno(), b""
+        while True:
+            byte = os.read(fd, 1)
+            if not byte:
                 break
+            line += byte
+            if byte == b"\n":
+                lines.append(line.decode("utf-8", "replace"))
+                m = re.search(r"http://127\.0\.0\.1:\d+/", lines[-1])
+                line = b""
+                if m:
+                    found.append(m.group(0))
+                    break
         done.set()
 
     threading.Thread(target=read, daemon=True).start()
@@ -52,7 +64,7 @@ def first_url(proc: subprocess.Popen, timeout: float) -> str:
     if not found:
         proc.kill()
         out, err = proc.communicate()
-        pytest.fail(f"treegen view printed no URL:\n{out}\n{err}")
+        pytest.fail(f"treegen view printed no URL:\n{''.join(lines)}{out}\n{err}")
     return found[0]
 
 
@@ -63,7 +75,8 @@ def play(view_cmd: list, env: dict, work: Path, timeout: float, cwd=None):
     browser = chromium()
     view = subprocess.Popen([str(c) for c in view_cmd], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=cwd)
-    url = first_url(view, 60)
+    first_lines: list[str] = []
+    url = first_url(view, 60, first_lines)
     chrome_log = work / "chromium.log"
     with open(chrome_log, "w") as log:
         chrome = subprocess.Popen([browser, *CHROMIUM_FLAGS,
@@ -80,6 +93,7 @@ def play(view_cmd: list, env: dict, work: Path, timeout: float, cwd=None):
         if view.poll() is None:
             view.kill()
         out, err = view.communicate()
+        out = "".join(first_lines) + out
     finally:
         try:
             os.killpg(chrome.pid, signal.SIGTERM)    # the browser we started, and its helpers
