@@ -21,8 +21,8 @@ Besides one picture per preset (``preset_<id>.png``):
 * ``grove_gust.png``: a row of five trees downwind of each other in the layered wind's Storm
   (``wind_model=layered``, docs/wind.md), seen from the side, at five moments a tree's
   spacing over the wind speed apart: the gust front reaches one tree further each row, so
-  the trees bow one after another; a dashed plumb line at each foot, and a red bar from it
-  to the trunk's top (its length is the trunk's lean);
+  the trees bow one after another; a dashed plumb line at each foot, and a red bar from
+  where each trunk's top is at rest to where it is (how far the wind moved it);
 * ``rig.png``: the armature over the mesh. Render engines do not draw bones, so each bone is
   built as a small octahedron (Blender's own bone shape) in an emissive colour, rendered in a
   second pass and laid over the mesh pass as Blender's "In Front" display does.
@@ -333,8 +333,9 @@ def render_grove_gust(preset_id: str, out: Path, tmp: Path, samples: int) -> str
         for arm, model in trees:
             foot = tuple(arm.location)[:2]
             draw_plumb_line(scene, cam, tile, top, foot=foot)
-            tip = arm.matrix_world @ arm.pose.bones[model.bones.names[trunk_top(model)]].tail
-            draw_lean_bar(scene, cam, tile, foot, tip)
+            name = model.bones.names[trunk_top(model)]
+            draw_lean_bar(scene, cam, tile, arm.matrix_world @ arm.data.bones[name].tail_local,
+                          arm.matrix_world @ arm.pose.bones[name].tail)
         tiles.append(tile)
     target = out / "grove_gust.png"
     write_png(target, joined(tiles, axis=0))
@@ -342,15 +343,15 @@ def render_grove_gust(preset_id: str, out: Path, tmp: Path, samples: int) -> str
             f"{GUST_SPACING:g} m apart, the gust {step:.2f} s from one to the next")
 
 
-def draw_lean_bar(scene, cam, tile: np.ndarray, foot, tip):
-    """A short bar at the height of ``tip`` (a trunk top, world space) from the plumb line
-    through ``foot`` to it: its length is how far the trunk leans."""
+def draw_lean_bar(scene, cam, tile: np.ndarray, rest, posed):
+    """A short bar at the height of ``posed`` (a trunk top, world space) from where the top
+    is in the rest pose (``rest``) to where it is: its length is how far the wind moved it."""
     from bpy_extras.object_utils import world_to_camera_view
     h, w, _ = tile.shape
-    at = world_to_camera_view(scene, cam, tip)
-    plumb = world_to_camera_view(scene, cam, Vector((foot[0], foot[1], tip.z)))
+    at = world_to_camera_view(scene, cam, posed)
+    start = world_to_camera_view(scene, cam, Vector((rest.x, rest.y, posed.z)))
     y = int(round((1.0 - at.y) * h))
-    x0, x1 = sorted((int(round(plumb.x * w)), int(round(at.x * w))))
+    x0, x1 = sorted((int(round(start.x * w)), int(round(at.x * w))))
     for dy in (-1, 0, 1):
         if 0 <= y + dy < h:
             tile[y + dy, max(0, x0):min(w, x1 + 1)] = (0.85, 0.15, 0.1)
