@@ -20,9 +20,11 @@ Per branch, about the one axis up x wind:
 * ``s(t)``: unit-RMS broadband sway, drawn by spectral synthesis on the loop's frequency
   grid k / T (so it loops exactly, value and slope): per bin the power of a damped
   oscillator at the branch's natural frequency driven by a wind spectrum falling as
-  f^(-5/3) (Kaimal's inertial range), and a phase from a hash of the branch's base position
-  in world space (neighbours and neighbouring trees are out of step). Below half the natural
-  frequency the bin is empty: the parents' layers and the lean carry the slow motion.
+  f^(-5/3) (Kaimal's inertial range), and a phase from a hash of the middle of the branch's
+  first bone in world space (neighbours and neighbouring trees are out of step; the trunk,
+  forks and all, one signal from the tree's place). Below half the natural frequency the bin
+  is empty, and a branch's below 1.5 trunk frequencies: there the parents' layers and the
+  lean carry the motion, so a twig moves with the trunk on the trunk's band.
 * Frequencies: the trunk 490 d / H^2 Hz (Milne 1991; d at breast height), held within
   TRUNK_HZ; a branch 2-4 times that, higher as the length it carries is shorter
   (elastic similarity, f ~ L^-1/2), jittered per branch; bones at the ends of chains add a
@@ -74,14 +76,14 @@ SWAY = {"trunk": (0.8, 1.0), "branch": (0.45, 1.0), "twig": (0.4, 0.5)}
 BRANCH_LEAN = 0.6               # a branch's lean (its tip against its base) over the trunk's
 ORDER_FALLOFF = 0.6             # each branch order sways this much less than the one it grows
                                 # on, so a twig's branch band stays bounded however deep it is
-GUST_HARMONICS = 3              # terms of a gust's series: a rise about a third as long as
-                                # the fall, smooth, and far below the bone band's top
+GUST_HARMONICS = 3              # terms of a gust's series: rising for 31% of each gust and
+                                # falling for the rest, smooth, far below the bone band's top
 BREAST_HEIGHT = 1.3             # m: where the trunk's diameter is taken (or at 10% of height)
 
 
 @dataclass(frozen=True)
 class Layout:
-    """What the layered wind reads off a skeleton once, shared by every clip."""
+    """What the layered wind reads off a skeleton standing at its place."""
 
     branch_of_bone: np.ndarray      # (B,) index into the branches below
     weight: np.ndarray              # (B,) the bone's share of its branch's turn
@@ -95,9 +97,6 @@ class Layout:
 
 
 # --- Hashes (exact integer arithmetic: the same everywhere) --------------------------------
-
-_MASK = np.uint64(0xFFFFFFFFFFFFFFFF)
-
 
 def _mix(x: np.ndarray) -> np.ndarray:
     """splitmix64's finaliser: every input bit reaches every output bit."""
@@ -216,8 +215,8 @@ def gust_envelope(keys: int, crests: int, lag_share: float, top: int) -> np.ndar
     - the first GUST_HARMONICS terms of a sawtooth's series (sum of sin(2 pi n u) / n),
     Lanczos-smoothed so it does not ring, none above bin ``top``."""
     terms = [n for n in range(1, GUST_HARMONICS + 1) if n * crests <= top]
-    sigma = {n: math.sin(math.pi * n / (GUST_HARMONICS + 1)) / (math.pi * n / (GUST_HARMONICS + 1))
-             for n in terms}
+    width = math.pi / (GUST_HARMONICS + 1)
+    sigma = {n: math.sin(width * n) / (width * n) for n in terms}
     values = []
     for j in range(keys):
         u = (j / keys - lag_share) * crests
@@ -288,9 +287,8 @@ class Wind:
 
 
 def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
-                 place) -> tuple[np.ndarray, int]:
-    """(B, keys + 1) local angles in degrees over one loop (the last key is the first), and
-    the keyed top bin."""
+                 place) -> np.ndarray:
+    """(B, keys + 1) local angles in degrees over one loop (the last key is the first)."""
     keys = key_count(wind.loop)
     top = top_bin(wind.loop, keys)
     table = cos_table(keys)
@@ -309,9 +307,11 @@ def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
                         for o in layout.order.tolist()])
     amplitude = np.where(layout.is_trunk, sway("trunk"), sway("branch") * falloff)
     branch_lean = np.where(layout.is_trunk, lean, lean * BRANCH_LEAN)
-    # The gust arrives when it has travelled from the origin along the wind to the tree.
-    direction = np.asarray(p.wind_direction, np.float64)
-    along = float(np.asarray(place, np.float64) @ direction) / math.sqrt(float(direction @ direction))
+    # The gust arrives when it has travelled from the origin along the wind to the tree
+    # (plain floats: a BLAS dot product may round differently from build to build).
+    direction = [float(c) for c in p.wind_direction]
+    along = (math.fsum(float(x) * d for x, d in zip(place, direction))
+             / math.sqrt(math.fsum(d * d for d in direction)))
     lag_share = along / max(wind.speed, 1e-6) / wind.loop
     gust = wind.gustiness * gust_envelope(keys, p.wind_gusts, lag_share, top)
     # The gust surges the lean (the trees bow as it passes); the sway keeps its size, so its
@@ -326,7 +326,7 @@ def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
                                  np.full(len(twigs), TRUNK_BAND * layout.trunk_hz),
                                  layout.bone_key[twigs], 3, wind.loop, keys, top, table)
         angles[twigs] += sway("twig") * twig_sway
-    return np.concatenate([angles, angles[:, :1]], axis=1), top
+    return np.concatenate([angles, angles[:, :1]], axis=1)
 
 
 _STEPS = 4096                    # the table of exact_cos_sin: 2 pi / 4096 apart
@@ -362,7 +362,7 @@ def build_layered_wind(bones: Skeleton, nodes: Nodes, p: TreeGrowthProperties, n
                        place=(0.0, 0.0, 0.0)) -> WindKeys:
     """The keys of one layered wind clip on ``bones``, the tree standing at ``place``."""
     layout = layout_of(bones, nodes, place)
-    angles, _ = layer_angles(layout, p, wind, place)
+    angles = layer_angles(layout, p, wind, place)
     cos, sin = half_angle_cos_sin(angles)
     quats = np.empty(cos.shape + (4,))
     quats[..., 0] = cos
