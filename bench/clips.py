@@ -6,8 +6,10 @@ clip against one with none). The default tree has one clip (Breeze), so its cost
 
     python bench/clips.py                  # alone; bench/bench.py prints it too (full run)
     python bench/clips.py --seed 2
+    python bench/clips.py --wind-model layered   # the layered wind's clips (docs/wind.md)
 
-Written to ``out/bench-clips.json`` as ``{"workload", "seed", "bones", "blender_version",
+Written to ``out/bench-clips.json`` (``out/bench-clips-layered.json`` for the layered wind)
+as ``{"workload", "seed", "wind_model", "bones", "blender_version",
 "clips": {"<clip>": {"core_seconds", "action_seconds", "curves", "keys_per_curve",
 "glb_bytes"}}, "glb_bytes_without_clips", "load_average", "cpus"}``; seconds are the
 median of 3 runs.
@@ -98,19 +100,23 @@ def measure(large: dict, seed: int = 1, out_dir: Path | None = None) -> dict:
         for name in clips:
             clips[name]["glb_bytes"] = _glb_bytes(
                 base.replace(animation_clips=name), tmp) - without
-    result = {"workload": "W-large", "seed": seed, "bones": len(model.bones),
+    result = {"workload": "W-large", "seed": seed, "wind_model": base.wind_model,
+              "bones": len(model.bones),
               "blender_version": ".".join(map(str, bpy.app.version)),
               "clips": clips, "glb_bytes_without_clips": without,
               "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "cpus": os.cpu_count()}
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "bench-clips.json").write_text(json.dumps(result, indent=1))
+        name = "bench-clips.json" if base.wind_model == "chapter" else \
+            f"bench-clips-{base.wind_model}.json"
+        (out_dir / name).write_text(json.dumps(result, indent=1))
     return result
 
 
 def table(result: dict) -> str:
-    lines = [f"== animation clips on {result['workload']} seed {result['seed']} "
+    lines = [f"== animation clips on {result['workload']} seed {result['seed']}, "
+             f"{result.get('wind_model', 'chapter')} wind "
              f"({result['bones']} bones, Blender {result['blender_version']}; glb without "
              f"clips {result['glb_bytes_without_clips'] / 1e6:.2f} MB; load average "
              f"{result['load_average'][0]} -> {result['load_average'][1]} on "
@@ -128,8 +134,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "out")
+    parser.add_argument("--wind-model", default="chapter", choices=("chapter", "layered"))
     args = parser.parse_args()
-    print(table(measure(LARGE, args.seed, args.out)))
+    print(table(measure(dict(LARGE, wind_model=args.wind_model), args.seed, args.out)))
     return 0
 
 
