@@ -37,9 +37,11 @@ def build_tree(params: TreeGrowthProperties, obstacles=None) -> TreeModel:
 
 
 def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
-                extra: dict | None = None, obstacles=None) -> TreeModel:
+                extra: dict | None = None, obstacles=None,
+                place=(0.0, 0.0, 0.0)) -> TreeModel:
     """Skeleton, mesh, levels of detail and wind of grown nodes. ``obstacles``: triangles
-    (T, 3, 3) in tree space the mesh is kept out of, or None."""
+    (T, 3, 3) in tree space the mesh is kept out of, or None; ``place``: where the tree
+    stands in the world (a grove's trees stand apart, and a gust reaches each in turn)."""
     seed = used.seed
     clear = Obstacles(obstacles) if obstacles is not None and len(obstacles) else None
     bones, governing = build_skeleton(nodes, used.bone_resolution, used.max_bones)
@@ -50,7 +52,7 @@ def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
         with_vertex_wind([mesh] + lods, nodes, used.max_iteration_count)
     if used.smooth_joints > 0:
         with_smooth_joints([mesh] + lods, nodes, bones, governing, used.smooth_joints)
-    clips = build_clips(bones, nodes, used)
+    clips = build_clips(bones, nodes, used, place)
     wind = next((clip for clip in clips if isinstance(clip, WindKeys)), None)
     stats = {
         "nodes": len(nodes),

@@ -64,5 +64,5 @@ def build_grove(params: TreeGrowthProperties, obstacles=None) -> list[tuple]:
         extra = dict(stats, grove_index=len(out), grove_trees=len(places),
                      grove_place=list(place))
         local = None if obstacles is None else np.asarray(obstacles, float) - np.asarray(place)
-        out.append((finish_tree(member, nodes, branches, started, extra, local), place))
+        out.append((finish_tree(member, nodes, branches, started, extra, local, place), place))
     return out
