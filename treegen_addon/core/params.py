@@ -274,6 +274,9 @@ class TreeGrowthProperties:
     frond_create_chance: float = _p(
         25.0, "Chance of a frond at a node (a branch end always gets one)", section="Leaves",
         unit="%", lo=0.0, hi=100.0, seed_name="Frond_Create_Chance")
+    end_frond_at_tip: bool = _p(
+        False, "The frond a branch end always gets sits at the tip itself instead of one "
+        "segment back (the chapter), so no branch ends in bare wood", section="Leaves")
     frond_min_size: tuple = _p(
         (0.75, 0.75, 1.125), "Frond size on the thinnest branches: X, Y half widths of the two "
         "crossed quads, Z their height", section="Leaves", unit="m", lo=0.0, hi=100.0,

@@ -275,7 +275,12 @@ class _Grower:
             return
         if not (self.chance(p.frond_create_chance) or continuation_ends):
             return
-        uid = self.new_node(FROND, node, self.pos[node], self.dir[node], self.right[node],
+        position = self.pos[node]
+        if continuation_ends and p.end_frond_at_tip:
+            # Beyond the chapter: the frond beside a branch end hangs at the tip itself (the
+            # END continuation), so the last segment is not bare wood.
+            position = self.pos[next(c for c in self.children[node] if self.type[c] == END)]
+        uid = self.new_node(FROND, node, position, self.dir[node], self.right[node],
                             self.dims[node], iteration + 1, 0, self.order[node])
         self.deviate(uid, p.split_deviation_min_cone, p.split_deviation_max_cone,
                      p.split_deviation_rotate)
