@@ -767,12 +767,13 @@ os._exit(0)
 
 def test_the_crowns_sway_in_the_wind_strip():
     """index.md: the top fifth of the broadleaf (seed 1) moves a median LO-HI m downwind at
-    frames 61-91, is back at frame 181 and a little upwind at frame 201."""
+    frames FIRST-LAST, the furthest, and swings back to within about NEAR m of its rest pose
+    at frame BACK."""
     m = re.search(r"at frames (\d+)-(\d+), the furthest, the top fifth of this (\d+) m tree "
-                  r"\(seed 1\) is a median ([\d.]+)-([\d.]+) m downwind of its rest pose; it is "
-                  r"back over its rest pose at frame (\d+) and overshoots a little upwind "
-                  r"\(about ([\d.]+) m at frame (\d+)\)", prose("docs/index.md"))
-    first, last, height, lo, hi, back, upwind, up_frame = (
+                  r"\(seed 1\) is a median ([\d.]+)-([\d.]+) m downwind of its rest pose; it "
+                  r"swings back to within about ([\d.]+) m of its rest pose \(at frame (\d+)\)",
+                  prose("docs/index.md"))
+    first, last, height, lo, hi, near, back = (
         float(g) if "." in g else int(g) for g in m.groups())
     proc = subprocess.run([sys.executable, "-c", textwrap.dedent(WIND_CHILD)], cwd=ROOT,
                           env=env(), capture_output=True, text=True, timeout=TIMEOUT)
@@ -785,5 +786,5 @@ def test_the_crowns_sway_in_the_wind_strip():
     window = [v for f, v in sway.items() if first <= f <= last]
     assert lo - 0.05 <= min(window) <= lo + 0.1 and hi - 0.1 <= max(window) <= hi + 0.05, sway
     assert first <= max(sway, key=sway.get) <= last           # the furthest
-    assert abs(sway[back]) < 0.1, sway
-    assert abs(-sway[up_frame] - upwind) <= 0.05, sway
+    assert abs(sway[back]) <= near + 0.05, sway
+    assert min(sway, key=lambda f: abs(sway[f])) == back, sway  # the nearest it comes
