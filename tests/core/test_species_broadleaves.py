@@ -3,9 +3,12 @@
 median of each trait; tests/helpers/traits.py says how each is measured) and held to the
 card's ranges. The conifers are in test_species_conifers.py."""
 
+import numpy as np
 import pytest
 
 from tests.helpers import traits
+from treegen_addon.core import build_tree
+from treegen_addon.formats import presets
 
 # preset -> {trait: (lo, hi)}: the card's ranges (W/H, where the crown starts as a share of
 # the height, ...); "est." rows of the card are estimates, the others have a source.
@@ -82,3 +85,21 @@ def test_the_willow_hangs_its_leaves_on_strands_and_the_beech_in_a_shell():
     its bowed limbs without strands."""
     assert measured("weeping_willow")["strand_verticality"] > 0.9
     assert measured("weeping")["strand_verticality"] < 0.2
+
+
+OPEN_CROWNS = ("oak", "maple", "broadleaf", "birch", "aspen", "cherry_blossom")
+
+
+def test_broadleaf_crowns_show_sky_between_their_clumps_and_the_beech_is_a_shell():
+    """Porosity from the side (traits.porosity, a lower bound of what a render shows),
+    median of seeds 1-3: every open crown lets sky through (Sapling's presets: 0.05-0.27 in
+    renders), the weeping beech's dense shell does not."""
+    def median_porosity(preset_id):
+        params = presets.load_preset(preset_id)
+        return float(np.median([traits.porosity(build_tree(params.replace(seed=s)))
+                                for s in (1, 2, 3)]))
+    open_ = {p: median_porosity(p) for p in OPEN_CROWNS}
+    assert min(open_.values()) >= 0.08, open_
+    assert np.median(list(open_.values())) >= 0.12, open_
+    beech = median_porosity("weeping")
+    assert beech <= 0.06 and beech < min(open_.values()), (beech, open_)

@@ -147,3 +147,42 @@ def out_of_range(measured: dict, ranges: dict) -> list[str]:
     """The traits whose median lies outside its (lo, hi) range, as readable lines."""
     return [f"{name} {measured[name]:.2f} not in [{lo}, {hi}]"
             for name, (lo, hi) in ranges.items() if not lo <= measured[name] <= hi]
+
+
+def porosity(model, cells: int = 160) -> float:
+    """The share of sky seen through the crown from the side (looking along +Y): the mesh's
+    triangles (bark, and leaf cards as cut out) rasterised on a square grid of ``cells``
+    across the tree's height, and within each row of the crown (from where the foliage
+    starts to the top) the cells between the row's outermost covered cells that no triangle
+    covers. Each triangle marks the cells of a barycentric lattice of points fine enough
+    for its size (two points a cell), so a leaf card drawn as a whole quad (not cut out)
+    counts as opaque: the estimate is a lower bound of what a render shows."""
+    mesh = model.mesh
+    pos = mesh.positions.astype(np.float64)
+    height = pos[:, 2].max()
+    size = height / cells
+    x0 = pos[:, 0].min()
+    cols = int(np.ceil((pos[:, 0].max() - x0) / size)) + 1
+    grid = np.zeros((cells + 1, cols), bool)
+    tri = pos[mesh.triangles][:, :, [0, 2]]
+    tri[:, :, 0] = (tri[:, :, 0] - x0) / size
+    tri[:, :, 1] = tri[:, :, 1] / size
+    extent = (tri.max(1) - tri.min(1)).max(1)
+    steps = np.ceil(2.0 * extent).astype(int) + 1
+    for k in np.unique(steps):
+        group = tri[steps == k]
+        i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1))
+        keep = i + j <= k
+        u, v = i[keep] / k, j[keep] / k
+        pts = (group[:, None, 0] * (1 - u - v)[None, :, None] + group[:, None, 1] * u[None, :, None]
+               + group[:, None, 2] * v[None, :, None]).reshape(-1, 2)
+        cx = np.clip(pts[:, 0].astype(int), 0, cols - 1)
+        cz = np.clip(pts[:, 1].astype(int), 0, cells)
+        grid[cz, cx] = True
+    base = int(measure(model).crown_base * cells)
+    crown = grid[max(base, 0):]
+    filled = crown.any(1)
+    first = np.argmax(crown, 1)
+    last = cols - 1 - np.argmax(crown[:, ::-1], 1)
+    span = np.where(filled, last - first + 1, 0)
+    return float(1.0 - crown.sum() / max(span.sum(), 1))
