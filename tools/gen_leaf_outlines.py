@@ -32,7 +32,7 @@ def table_text() -> str:
 
 
 def main() -> None:
-    path = ROOT / "treegen_addon" / "core" / "leaf_outline.py"
+    path = ROOT / "treegen_addon" / "core" / "geometry" / "leaf_outline.py"
     text = path.read_text(encoding="utf-8")
     new, n = re.subn(r"^LEAF_OUTLINES = \{\n.*?^\}", table_text(), text, count=1,
                      flags=re.S | re.M)
