@@ -11,6 +11,15 @@ noise lattices and cell grids):
   horizontal wrinkles (beech).
 * ``plated``: reddish-orange to brown plates, flaking in layers, between dark fissures
   (old pine); the plates are periodic Voronoi cells, taller than wide.
+* ``scots``: bark that changes up the tree. V runs once from the root to the deepest
+  iteration at the default ``texture_scale_v`` of 1, so the lower part of the image (V up
+  to 0.3) is thick grey-brown plates between deep fissures, and from V 0.45 on thin flaky
+  orange bark (a Scots pine's upper trunk and limbs); it turns back to grey only in the
+  last 5 % of V, where the image wraps (the thinnest shoot tips).
+* ``fir``: a fir's smooth grey bark, darker than a beech's, softly mottled, with small
+  raised resin blisters, many along V as the image spans the tree.
+* ``douglas``: thick corky red-brown ridges between deep dark furrows that meander up the
+  trunk and join (a Douglas-fir), many furrows along V so the tree's height is detailed.
 """
 
 from __future__ import annotations
@@ -22,8 +31,9 @@ import numpy as np
 from . import normals
 from .noise import _fbm, _hash01, _lookup, _mix, _pixels, _ramp, _rgba, _value_noise, _worley
 from .palette import (BARK_FURROW, BARK_LICHEN, BARK_RIDGE, BEECH_DARK, BEECH_GREEN,
-                      BEECH_LIGHT, BIRCH_CREAM, BIRCH_DARK, BIRCH_WHITE, PINE_FISSURE,
-                      PINE_OLD, PINE_PLATE)
+                      BEECH_LIGHT, BIRCH_CREAM, BIRCH_DARK, BIRCH_WHITE, DOUGLAS_CORK,
+                      DOUGLAS_FURROW, DOUGLAS_RIDGE, FIR_GREY, FIR_PALE, FIR_RESIN, PINE_FISSURE, PINE_OLD, PINE_PLATE,
+                      SCOTS_FLAKE, SCOTS_GREY, SCOTS_ORANGE)
 
 
 def _bark_furrowed(size: int, seed: int) -> np.ndarray:
@@ -151,6 +161,77 @@ def _bark_plated(size: int, seed: int) -> np.ndarray:
     return _rgba(rgb, np.ones_like(u)), relief, roughness
 
 
+def _bark_scots_pine(size: int, seed: int) -> tuple:
+    """A Scots pine's bark by height: thick grey-brown plates below, thin flaking orange
+    bark above (see the module docstring: V is the height at texture_scale_v 1)."""
+    u, v, grid = _pixels(size)
+    uw = u + 0.05 * (_fbm(grid, 8, 32, seed + 1, 3) - 0.5)
+    vw = v + 0.01 * (_fbm(grid, 8, 32, seed + 2, 3) - 0.5)
+    # Plates: many cells along V (the image spans the whole tree), a few round the stem.
+    f1, f2, cell = _worley(uw, vw, 6, 48, seed + 3)
+    gap = f2 - f1
+    slope = np.hypot(np.roll(gap, -1, 1) - np.roll(gap, 1, 1),
+                     np.roll(gap, -1, 0) - np.roll(gap, 1, 0)) / 2.0
+    gap_px = gap / np.maximum(slope, 1e-6)
+    width = size / 512.0
+    plate = _ramp(gap_px, 2.0 * width, 6.0 * width)
+    # How far up the tree: 0 in the plated foot, 1 in the orange crown (periodic: back to
+    # the foot's bark in the last 5 % of V, where the image wraps).
+    upper = _ramp(v, 0.3, 0.45) * (1.0 - _ramp(v, 0.95, 1.0))
+    fresh = _hash01(cell, np.zeros_like(cell), seed + 5)
+    grain = _fbm(grid, 64, 64, seed + 7, 2)
+    flakes = _fbm(grid, 24, 96, seed + 6, 2)          # papery flakes, round the stem
+    grey = _mix(SCOTS_GREY * 0.8, SCOTS_GREY * 1.15, fresh)
+    grey = _mix(PINE_FISSURE, grey, plate)
+    orange = _mix(SCOTS_FLAKE, SCOTS_ORANGE, _ramp(flakes, 0.35, 0.65))
+    orange = _mix(orange * 0.8, orange, _ramp(gap_px, 0.5 * width, 2.0 * width))
+    rgb = _mix(grey, orange, upper) * (0.9 + 0.2 * grain)[..., None]
+    relief = (1.0 - upper) * (plate * (0.75 + 0.25 * fresh)) + upper * 0.3 * flakes \
+        + 0.05 * grain
+    roughness = 0.95 - 0.1 * plate * (1.0 - upper) - 0.15 * upper + 0.04 * (grain - 0.5)
+    return _rgba(rgb, np.ones_like(u)), relief, roughness
+
+
+def _bark_douglas(size: int, seed: int) -> tuple:
+    """A Douglas-fir's bark: corky red-brown ridges, paler on their crests, between deep
+    dark furrows that meander and join; many along V, as the image spans the tree."""
+    u, v, grid = _pixels(size)
+    uw = u + 0.12 * (_fbm(grid, 4, 24, seed + 1, 3) - 0.5)
+    phase = 6 * uw + 0.6 * (_fbm(grid, 3, 16, seed + 6, 2) - 0.5)
+    furrows = 0.5 + 0.5 * np.cos(2.0 * np.pi * phase)
+    ridges = _fbm(lambda cu, cv, sd: _value_noise(uw, v, cu, cv, sd), 12, 40, seed + 2, 3)
+    height = np.clip((0.6 * furrows + 0.4 * ridges - 0.3) / 0.6, 0.0, 1.0)
+    breaks = _fbm(grid, 6, 60, seed + 3, 2)       # cross-cracks in the cork
+    height *= 1.0 - 0.4 * _ramp(breaks, 0.62, 0.75)
+    grain = _fbm(grid, 64, 64, seed + 4, 2)
+    rgb = _mix(DOUGLAS_FURROW, DOUGLAS_RIDGE, _ramp(height, 0.05, 0.5))
+    rgb = _mix(rgb, DOUGLAS_CORK, 0.6 * _ramp(height, 0.6, 0.95))
+    rgb = rgb * (0.88 + 0.24 * grain)[..., None]
+    relief = height + 0.1 * (grain - 0.5)
+    roughness = 0.97 - 0.12 * height + 0.05 * (grain - 0.5)
+    return _rgba(rgb, np.ones_like(u)), relief, roughness
+
+def _bark_fir(size: int, seed: int) -> tuple:
+    """A silver fir's bark: smooth, grey, softly mottled, with small round resin blisters
+    (raised, dark-rimmed) scattered up the trunk."""
+    u, v, grid = _pixels(size)
+    mottle = _fbm(grid, 4, 24, seed + 1, 4)
+    rgb = _mix(FIR_GREY, FIR_PALE, _ramp(mottle, 0.2, 0.85))
+    # Blisters: one per cell of a grid, the cells about as tall on the tree as wide (the
+    # image spans the tree's height), kept where the cell's hash says so.
+    f1, _, cell = _worley(u, v, 10, 120, seed + 3)
+    keep = _hash01(cell, np.ones_like(cell), seed + 4) < 0.35
+    radius = 0.3 / 10.0                 # in image widths across U, as _worley measures
+    blister = keep * _ramp(1.0 - f1 / radius, 0.0, 0.6)
+    rim = keep * _ramp(1.0 - np.abs(f1 - radius) / (0.3 * radius), 0.0, 1.0)
+    rgb = _mix(rgb, FIR_RESIN, 0.5 * rim)
+    rgb = rgb * (1.0 + 0.12 * blister)[..., None]
+    grain = _fbm(grid, 48, 96, seed + 5, 2)
+    rgb = rgb * (0.94 + 0.12 * grain)[..., None]
+    relief = 0.3 * mottle + 0.7 * blister + 0.05 * grain
+    roughness = 0.6 + 0.1 * mottle - 0.2 * blister + 0.04 * (grain - 0.5)
+    return _rgba(rgb, np.ones_like(u)), relief, roughness
+
 # One generator per kind; ``bark_texture`` and ``bark_surface`` dispatch through this table.
 # Each returns (colour RGBA, relief height, roughness), the three from the same pattern.
 BARK_KINDS = {
@@ -158,11 +239,15 @@ BARK_KINDS = {
     "birch": _bark_birch,
     "smooth": _bark_smooth,
     "plated": _bark_plated,
+    "scots": _bark_scots_pine,
+    "douglas": _bark_douglas,
+    "fir": _bark_fir,
 }
 
 # How deep each kind's relief is, in image widths per unit of its height field: deep
 # furrows and plates, papery birch, nearly flat beech.
 BARK_DEPTH = {"furrowed": 0.02, "birch": 0.003, "smooth": 0.003, "plated": 0.008}
+BARK_DEPTH |= {"scots": 0.008, "douglas": 0.02, "fir": 0.003}
 
 
 class BarkSurface(NamedTuple):

@@ -15,6 +15,15 @@ everything keeps ``MARGIN`` clear of the edges, as a clipped leaf would show a h
   towards the tips.
 * ``pine``: a lead shoot and two shorter ones beside it, each ending in a brush of long
   needles (a pine's shoot tips).
+* ``tufts``: a pine's shoot ends: two or three shoots from the base, bare below, each
+  ending in a tuft of long blue-green needles standing out all round it (seen from the
+  side, so each needle is drawn at its foreshortened angle and length).
+* ``spruce``: a spruce branchlet: a shoot and alternating side shoots clothed all round,
+  base to tip, in short stiff dark needles (a bottle brush seen from the side).
+* ``douglas``: the same brush with longer, softer, lighter needles (a Douglas-fir's).
+* ``fir``: a fir's flat spray: a shoot and alternating side shoots with needles in two
+  flat ranks, nearly square to the shoot, parted so the shoot shows (a comb seen from
+  above).
 * ``strap``: willow: long, very narrow, slightly curved lanceolate leaves along a thin
   arching twig, pointing towards its tip (on a hanging card they hang).
 * ``palm``: one palm frond: a rachis from the base to the top, arching a little, with many
@@ -33,12 +42,15 @@ import numpy as np
 
 from . import normals
 from .noise import _hash01, _lookup, _mix, _ramp
-from .palette import (BLOSSOM_LEAF, BLOSSOM_LEAF_TIP, CHERRY_TWIG, DEFAULT_LEAF_COLOR,
-                      FILAMENT, FLOWER_EYE, LEAF_GREEN, LEAF_TIP, NEEDLE_DARK, NEEDLE_LIGHT,
-                      NEEDLE_TWIG, OVAL_GREEN, OVAL_TIP, PALM_GREEN, PALM_RACHIS, PALM_RIB,
-                      PALM_TIP, PEDICEL, PETAL_DEEP, PETAL_PALE, STAMEN, TINTS, TWIG_BROWN,
-                      WILLOW_GREEN, WILLOW_RIB, WILLOW_TIP, WILLOW_TWIG, _luma, _Palette)
-from .raster import (MARGIN, _along, _bezier, _Card, _fitted_leaf, _inside_box, _lanceolate,
+from .palette import (BLOSSOM_LEAF, BLOSSOM_LEAF_TIP, CHERRY_TWIG, CONIFER_SHOOT,
+                      DEFAULT_LEAF_COLOR, DOUGLAS_NEEDLE, DOUGLAS_NEEDLE_TIP, FILAMENT,
+                      FIR_NEEDLE, FIR_NEEDLE_TIP, FLOWER_EYE, LEAF_GREEN, LEAF_TIP,
+                      NEEDLE_DARK, NEEDLE_LIGHT, NEEDLE_TWIG, OVAL_GREEN, OVAL_TIP, PALM_GREEN,
+                      PALM_RACHIS, PALM_RIB, PALM_TIP, PEDICEL, PETAL_DEEP, PETAL_PALE,
+                      PINE_NEEDLE, PINE_NEEDLE_TIP, SPRUCE_NEEDLE, SPRUCE_NEEDLE_TIP, STAMEN,
+                      TINTS, TWIG_BROWN, WILLOW_GREEN, WILLOW_RIB, WILLOW_TIP, WILLOW_TWIG,
+                      _luma, _Palette)
+from .raster import (MARGIN, _along, _segment_distance, _bezier, _Card, _fitted_leaf, _inside_box, _lanceolate,
                      _leaflet, _ovate, _polyline_length, _rotate, _shrink_to_fit)
 
 BASE = (0.5, -0.01)   # just below the bottom edge, so twigs and stalks reach the border
@@ -465,6 +477,147 @@ def _leaves_blossom(size: int, seed: int, palette: _Palette) -> np.ndarray:
 
 # One generator per kind; ``leaf_surface`` dispatches through this table. Each returns the
 # card's (colour, height, normals), ``_Card.finish``.
+
+# --- the conifers' needles: one stroke per needle, drawn as seen from the side ----------
+
+def _needle_strokes(card: _Card, starts, ends, width: float, base, tip, shade) -> None:
+    """Straight needles from ``starts`` to ``ends`` (n, 2), half ``width`` at the base
+    tapering to a point, coloured from ``base`` to ``tip`` along each and darkened by its
+    ``shade`` (n,) in 0..1, painted in the order given (back to front)."""
+    pixel = card.pixel
+    for a, b, k in zip(starts, ends, shade):
+        box = card.box([a, b], width + 2 * pixel)
+        d, t = _segment_distance(card.u[box], card.v[box], *a, *b)
+        w = width * (1.0 - 0.65 * t) + 0.35 * pixel
+        # Half a pixel of soft edge: needles are too thin for a full pixel each side.
+        cov = np.clip(0.5 + 2.0 * (w - d) / pixel, 0.0, 1.0) * (t < 1.0)
+        colour = _mix(base, tip, 0.6 * t ** 1.5) * (0.65 + 0.45 * k)
+        card.over(box, colour, cov)
+
+
+def _shoot_needles(start, direction, length: float, needle: float, count: int, *,
+                   from_share: float, theta: tuple, ranks: bool, seed: int, index: int):
+    """The needles of one straight shoot: ``count`` of them from ``from_share`` of its
+    length to its tip, each leaving the shoot at an angle in ``theta`` (degrees) and
+    turned round it by phi: anywhere (all round) or, with ``ranks``, near the card's plane
+    on either side (two flat ranks). Returns (starts, ends, depth, shade), the ends
+    foreshortened as a camera across the card sees them; depth > 0 is in front."""
+    d = np.asarray(direction, dtype=np.float64)
+    n = np.array([-d[1], d[0]])
+    j = np.arange(count)
+    h1, h2, h3, h4 = (_hash01(j, np.full(count, index * 8 + k), seed) for k in range(4))
+    along = from_share + (1.0 - from_share) * (j + 0.5 * h1) / count
+    if ranks:
+        phi = np.where(j % 2 == 0, 0.0, np.pi) + np.radians(30.0) * (h2 - 0.5)
+    else:
+        phi = 2.0 * np.pi * h2
+    th = np.radians(theta[0] + (theta[1] - theta[0]) * h3)
+    # Needles are shorter near the tip of the shoot (the newest) and vary one by one.
+    size = needle * (0.8 + 0.35 * h4) * (0.6 + 0.4 * _ramp((1.0 - along) / 0.2, 0.0, 1.0))
+    p0 = np.asarray(start, dtype=np.float64) + np.outer(along * length, d)
+    flat = np.cos(th)[:, None] * d + (np.sin(th) * np.cos(phi))[:, None] * n
+    ends = p0 + flat * size[:, None]
+    depth = np.sin(th) * np.sin(phi)
+    return p0, ends, depth, 0.5 + 0.5 * depth
+
+
+def _brush_shoot(card, start, direction, length, needle, count, lo, hi, width, seed, index,
+                 **how) -> np.ndarray:
+    """One shoot with its needles: those behind it, the shoot, those in front."""
+    p0, ends, depth, shade = _shoot_needles(start, direction, length, needle, count,
+                                            seed=seed, index=index, **how)
+    order = np.argsort(depth, kind="stable")
+    back, front = order[depth[order] < 0.0], order[depth[order] >= 0.0]
+    _needle_strokes(card, p0[back], ends[back], width, lo, hi, shade[back])
+    end = np.asarray(start) + np.asarray(direction) * length
+    card.twig(np.array([start, end]), 0.0040, 0.0016, CONIFER_SHOOT)
+    _needle_strokes(card, p0[front], ends[front], width, lo, hi, shade[front])
+    return end
+
+
+def _branchlet(rng, reach: float, side_angle: tuple, side_count: int):
+    """A branchlet's shoots (start, direction, length), painted in this order: a leading
+    shoot from the base, slightly tilted, and ``side_count`` alternating side shoots
+    leaving it at ``side_angle`` degrees, shorter towards its tip, all inside the image."""
+    tilt = rng.uniform(-0.08, 0.08)
+    lead_d = np.array([np.sin(tilt), np.cos(tilt)])
+    lead_len = (1.0 - reach - BASE[1]) / lead_d[1]
+    shoots = []
+    side = rng.choice([-1.0, 1.0])
+    for k in range(side_count):
+        f = 0.2 + 0.55 * k / max(side_count - 1, 1)
+        start = np.asarray(BASE) + lead_d * lead_len * f
+        d = _rotate(lead_d, side * np.radians(rng.uniform(*side_angle)))
+        length = rng.uniform(0.38, 0.46) * (1.0 - 0.55 * f)
+        for _ in range(40):   # keep the shoot's tip and needles inside the image
+            e = start + d * length
+            if reach <= e[0] <= 1 - reach and reach <= e[1] <= 1 - reach:
+                break
+            length *= 0.95
+        shoots.append((start, d, length))
+        side = -side
+    shoots.reverse()          # upper side shoots first, the long lower ones over them
+    shoots.append((np.asarray(BASE), lead_d, lead_len))
+    return shoots
+
+
+def _needle_branchlet(size: int, seed: int, palette: _Palette, *, needle: float, theta: tuple,
+                      ranks: bool, density: float, colours: tuple,
+                      side_angle=(50.0, 62.0), side_count: int = 6) -> tuple:
+    """A branchlet of shoots clothed in needles from base to tip (spruce, Douglas-fir,
+    fir), ``density`` needles per unit of shoot length."""
+    rng = np.random.default_rng(seed)
+    card = _Card(size)
+    reach = needle * 1.15 + MARGIN
+    width = max(1.3 / 512, 1.1 / size)
+    for i, (start, d, length) in enumerate(_branchlet(rng, reach, side_angle, side_count)):
+        lo, hi = palette.leaf(i, *colours)
+        _brush_shoot(card, start, d, length, needle, max(8, int(density * length)), lo, hi,
+                     width, seed, i, from_share=0.04, theta=theta, ranks=ranks)
+    return card.finish()
+
+
+def _leaves_spruce(size: int, seed: int, palette: _Palette) -> tuple:
+    """A spruce branchlet: short stiff dark needles standing out all round every shoot."""
+    return _needle_branchlet(size, seed, palette, needle=0.06, theta=(45.0, 75.0), ranks=False,
+                             density=420.0, colours=(SPRUCE_NEEDLE, SPRUCE_NEEDLE_TIP))
+
+
+def _leaves_douglas(size: int, seed: int, palette: _Palette) -> tuple:
+    """A Douglas-fir branchlet: longer, softer, lighter needles all round every shoot."""
+    return _needle_branchlet(size, seed, palette, needle=0.085, theta=(40.0, 70.0),
+                             ranks=False, density=300.0,
+                             colours=(DOUGLAS_NEEDLE, DOUGLAS_NEEDLE_TIP),
+                             side_angle=(34.0, 44.0), side_count=4)
+
+
+def _leaves_fir(size: int, seed: int, palette: _Palette) -> tuple:
+    """A fir's flat spray: needles in two ranks nearly square to each shoot, the shoot
+    showing between them; side shoots wide apart, as a fir's spray lies flat."""
+    return _needle_branchlet(size, seed, palette, needle=0.07, theta=(70.0, 88.0), ranks=True,
+                             density=280.0, colours=(FIR_NEEDLE, FIR_NEEDLE_TIP),
+                             side_angle=(66.0, 78.0), side_count=5)
+
+
+def _leaves_pine_tuft(size: int, seed: int, palette: _Palette) -> tuple:
+    """A pine's shoot ends: a lead shoot and one or two beside it, bare below, each ending
+    in a tuft of long needles standing out all round it, the longest behind the tip."""
+    rng = np.random.default_rng(seed)
+    card = _Card(size)
+    needle = 0.30
+    reach = needle * 0.75 + MARGIN
+    width = max(1.5 / 512, 1.2 / size)
+    shoots = []
+    for turn, share in ((-26.0, 0.55), (22.0, 0.62), (0.0, 0.8)):   # the lead last, on top
+        d = _rotate(np.array([0.0, 1.0]), np.radians(turn + rng.uniform(-4.0, 4.0)))
+        length = (1.0 - reach - BASE[1]) / d[1] * share
+        shoots.append((d, length))
+    for i, (d, length) in enumerate(shoots):
+        lo, hi = palette.leaf(i, PINE_NEEDLE, PINE_NEEDLE_TIP)
+        _brush_shoot(card, np.asarray(BASE), d, length, needle, 90, lo, hi, width, seed, i,
+                     from_share=0.45, theta=(18.0, 55.0), ranks=False)
+    return card.finish()
+
 LEAF_KINDS = {
     "broad": _leaves_broad,
     "oval": _leaves_oval,
@@ -473,6 +626,10 @@ LEAF_KINDS = {
     "strap": _leaves_strap,
     "palm": _leaves_palm,
     "blossom": _leaves_blossom,
+    "tufts": _leaves_pine_tuft,
+    "spruce": _leaves_spruce,
+    "douglas": _leaves_douglas,
+    "fir": _leaves_fir,
 }
 
 

@@ -31,6 +31,15 @@ BEECH_GREEN = np.array([0.44, 0.49, 0.38])   # algae on the weather side
 PINE_PLATE = np.array([0.66, 0.37, 0.22])    # freshly exposed, reddish-orange layers
 PINE_OLD = np.array([0.44, 0.32, 0.25])      # weathered grey-brown plate surfaces
 PINE_FISSURE = np.array([0.10, 0.07, 0.05])
+SCOTS_ORANGE = np.array([0.80, 0.45, 0.22])   # a Scots pine's thin flaking upper bark
+SCOTS_FLAKE = np.array([0.62, 0.33, 0.17])    # its papery flakes, a little darker
+SCOTS_GREY = np.array([0.36, 0.30, 0.26])     # the thick grey-brown plates of its foot
+DOUGLAS_RIDGE = np.array([0.46, 0.26, 0.16])  # a Douglas-fir's corky red-brown ridges
+DOUGLAS_CORK = np.array([0.58, 0.40, 0.27])   # their paler weathered crests
+DOUGLAS_FURROW = np.array([0.11, 0.05, 0.03])
+FIR_GREY = np.array([0.34, 0.35, 0.34])       # a silver fir's smooth grey bark
+FIR_PALE = np.array([0.50, 0.50, 0.47])
+FIR_RESIN = np.array([0.20, 0.19, 0.17])      # the rims of its resin blisters
 
 LEAF_GREEN = np.array([0.20, 0.42, 0.10])
 LEAF_TIP = np.array([0.36, 0.55, 0.16])      # leaves lighten towards the tip
@@ -42,6 +51,17 @@ TWIG_BROWN = np.array([0.30, 0.20, 0.12])
 NEEDLE_DARK = np.array([0.05, 0.16, 0.08])
 NEEDLE_LIGHT = np.array([0.22, 0.40, 0.14])  # the new growth at the twig ends
 NEEDLE_TWIG = np.array([0.40, 0.27, 0.15])
+# The conifers' own needles (the kinds tufts, spruce, douglas, fir): a pine's blue-green,
+# a spruce's dark green, a Douglas-fir's soft lighter green, a fir's deep glossy green.
+PINE_NEEDLE = np.array([0.13, 0.27, 0.20])
+PINE_NEEDLE_TIP = np.array([0.36, 0.50, 0.38])
+SPRUCE_NEEDLE = np.array([0.04, 0.13, 0.07])
+SPRUCE_NEEDLE_TIP = np.array([0.16, 0.31, 0.12])
+DOUGLAS_NEEDLE = np.array([0.10, 0.25, 0.09])
+DOUGLAS_NEEDLE_TIP = np.array([0.33, 0.50, 0.18])
+FIR_NEEDLE = np.array([0.04, 0.17, 0.09])
+FIR_NEEDLE_TIP = np.array([0.14, 0.34, 0.16])
+CONIFER_SHOOT = np.array([0.46, 0.32, 0.18])   # the bare shoot between the needles
 WILLOW_GREEN = np.array([0.30, 0.46, 0.14])
 WILLOW_TIP = np.array([0.46, 0.58, 0.22])
 WILLOW_RIB = np.array([0.72, 0.76, 0.48])
