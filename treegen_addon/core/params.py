@@ -264,6 +264,11 @@ class TreeGrowthProperties:
     frond_create_chance: float = _p(
         25.0, "Chance of a frond at a node (a branch end always gets one)", section="Leaves",
         unit="%", lo=0.0, hi=100.0, seed_name="Frond_Create_Chance")
+    frond_tip_iterations: int = _p(
+        0, "Fronds only on the last this many iterations of each branch (a branch end still "
+        "always gets one): needles on the last years of each shoot, a bare inner crown, as "
+        "a pine's. 0: on every node from min_frond_create_iteration on (the chapter)",
+        section="Leaves", lo=0, hi=400)
     frond_min_size: tuple = _p(
         (0.75, 0.75, 1.125), "Frond size on the thinnest branches: X, Y half widths of the two "
         "crossed quads, Z their height", section="Leaves", unit="m", lo=0.0, hi=100.0,
@@ -368,12 +373,17 @@ class TreeGrowthProperties:
     # --- Materials ---------------------------------------------------------------------
     bark_kind: str = _p(
         "furrowed", "Generated bark: furrowed (brown, deep cracks), birch (white with dark "
-        "lenticels and bands), smooth (grey, beech) or plated (reddish pine plates)",
+        "lenticels and bands), smooth (grey, beech) or plated (reddish pine plates); "
+        "scots (grey-brown plates low on the tree, flaking orange above: the image runs "
+        "once up the tree at texture_scale_v 1), douglas (corky red-brown, deep furrows) or "
+        "fir (smooth grey with resin blisters)",
         section="Materials", choices=BARK_KINDS)
     leaf_kind: str = _p(
         "broad", "Generated leaf cards: broad leaves, small oval leaves (birch, aspen), "
         "needle sprays (spruce, fir), brushes of long pine needles, long straps (willow), "
-        "a palm frond or blossom",
+        "a palm frond or blossom; the conifers' own needles: tufts (long needles in "
+        "tufts at the shoot ends), spruce (short stiff needles all round each shoot), "
+        "douglas (longer soft needles all round), fir (two flat ranks)",
         section="Materials", choices=LEAF_KINDS)
     leaf_tint: str = _p(
         "none", "Leaf colour: the kind's own, spring, summer or autumn colours, or "

@@ -10,6 +10,7 @@ its parameters are at their defaults, so the chapter's tree stays bit-identical:
   chapter), and :meth:`Shape.split_count` - how many start at a whorl;
 * :meth:`Shape.split_scale` - the split chances by branch order;
 * :meth:`Shape.droop` - the pull of gravity on a continuation's direction;
+* :meth:`Shape.frond_near_tip` - whether a frond may grow so far from its branch's end;
 * :attr:`Shape.straight_trunk` - the trunk keeps its line and is never ended by a split.
 
 The exact rules are stated in docs/algorithm.md, "Beyond the chapter". Vector maths uses
@@ -143,6 +144,14 @@ class Shape:
         if scale == 1.0 or fork:
             return dims
         return (dims[0] * scale, dims[1] * scale, dims[2])
+
+    # -- fronds ------------------------------------------------------------------------
+    def frond_near_tip(self, branch: BranchState, iteration: int) -> bool:
+        """Whether a frond drawn at ``iteration`` on ``branch`` may grow: always in the
+        chapter; with frond_tip_iterations = n > 0 only within n iterations of the
+        branch's end (the needles of a pine's last years of shoot)."""
+        n = self.p.frond_tip_iterations
+        return n <= 0 or branch.end - iteration <= n
 
     def split_scale(self, order: int) -> float:
         """Factor on the split chances of a node of this order (1 for the chapter)."""

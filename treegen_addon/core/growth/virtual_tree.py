@@ -151,7 +151,7 @@ class _Grower:
                                                frame[7]), fork=frame[4])
                 stack.append([uid, iteration + 1, 0, 0, False, state, 0, 0])
             else:
-                self.maybe_frond(node, iteration, frame[4])
+                self.maybe_frond(node, iteration, frame[4], branch)
                 stack.pop()
 
     def continue_branch(self, node: int, iteration: int, branch: BranchState):
@@ -245,13 +245,17 @@ class _Grower:
             self.dir[uid] = d
             self.right[uid] = _orthonormal_right(d, self.right[uid])
 
-    def maybe_frond(self, node: int, iteration: int, continuation_ends: bool):
+    def maybe_frond(self, node: int, iteration: int, continuation_ends: bool,
+                    branch: BranchState):
         """Seed 12.7: from Min_Frond_Create_Iteration on, a frond with Frond_Create_Chance,
-        and always beside a branch end. It sits at the node, with the node's dims."""
+        and always beside a branch end. It sits at the node, with the node's dims. (Beyond
+        the chapter, shape.py may keep fronds to the branch's last iterations.)"""
         p = self.p
         if not p.include_fronds or iteration < p.min_frond_create_iteration:
             return
         if not (self.chance(p.frond_create_chance) or continuation_ends):
+            return
+        if not continuation_ends and not self.shape.frond_near_tip(branch, iteration):
             return
         uid = self.new_node(FROND, node, self.pos[node], self.dir[node], self.right[node],
                             self.dims[node], iteration + 1, 0, self.order[node])
