@@ -147,11 +147,13 @@ class Shape:
 
     # -- fronds ------------------------------------------------------------------------
     def frond_near_tip(self, branch: BranchState, iteration: int) -> bool:
-        """Whether a frond drawn at ``iteration`` on ``branch`` may grow: always in the
-        chapter; with frond_tip_iterations = n > 0 only within n iterations of the
-        branch's end (the needles of a pine's last years of shoot)."""
+        """Whether a frond may grow at a node being grown with ``iteration`` on ``branch``:
+        always in the chapter; with frond_tip_iterations = n > 0 only on the branch's last
+        n nodes before its END (the needles of a pine's last years of shoot). A node is
+        grown with its own iteration + 1 (the root and its first child share 0), and the
+        END's is the branch's end, so the last n nodes are grown with end - n + 1 .. end."""
         n = self.p.frond_tip_iterations
-        return n <= 0 or branch.end - iteration <= n
+        return n <= 0 or branch.end - iteration < n
 
     def split_scale(self, order: int) -> float:
         """Factor on the split chances of a node of this order (1 for the chapter)."""
