@@ -176,7 +176,7 @@ def test_conifers_are_cones_led_by_their_trunk(preset_id):
         assert m["top_width"] < 0.5 * m["width"], m
         assert 0.35 < m["w_h"] < 0.9, m
         assert trunk_reaches_the_apex(model)
-        assert model.params.leaf_kind == "needles"
+        assert model.params.leaf_kind in ("spruce", "fir", "douglas")   # needles
 
 
 @pytest.mark.parametrize("preset_id", ["poplar", "aspen"])
@@ -209,18 +209,19 @@ def test_birch_is_slender_white_and_led_by_its_trunk():
         assert model.params.bark_kind == "birch"
 
 
-def test_pine_carries_whorls_of_branches_in_a_cone_above_a_bare_foot():
+def test_pine_carries_whorls_of_branches_in_a_rounded_crown_above_a_long_bare_bole():
     for seed in SEEDS:
         model = grown("pine", seed)
         n = model.nodes
         z = n.position[:, 2]
-        assert z[n.type == FROND].min() > 0.15 * z.max()          # a bare foot
+        assert z[n.type == FROND].min() > 0.33 * z.max()          # a long bare bole
         limbs = np.flatnonzero((n.type == BEGIN) & (n.order == 1))
         _, per_node = np.unique(n.parent[limbs], return_counts=True)
-        assert (per_node >= 3).sum() >= 8                         # whorls up the trunk
+        assert (per_node >= 3).sum() >= 6                         # whorls up the crown
         m = shape(model)
-        assert m["top_width"] < 0.7 * m["width"] and m["widest_at"] < 0.65   # a cone
-        assert model.params.bark_kind == "plated" and model.params.leaf_kind == "pine"
+        # A mature pine's crown: rounded, as wide high up as lower down, not a cone.
+        assert m["top_width"] > 0.7 * m["width"] and m["widest_at"] > 0.5
+        assert model.params.bark_kind == "scots" and model.params.leaf_kind == "tufts"
 
 
 def test_palm_is_one_trunk_crowned_with_fronds():

@@ -18,6 +18,16 @@ Blender.
   tree's top (a spruce's leader does; an open-grown oak's trunk vanishes into its limbs).
 - ``stems_at_base``: branches of order 0 or 1 starting below 10 % of the height (a bush's
   and a shrub's several stems).
+- ``inner_share``: the share of leaf vertices nearer the trunk's axis than 40 % of the
+  crown's reach at their height (the 95 % quantile of the leaves' distance from the axis in
+  their tenth of the crown): a pine's bare inner crown is low, a spruce's full one high.
+- ``near_end_share``: the share of fronds growing from a node at most END_YEARS iterations
+  (the growth's years) before its branch's last node: needles on the last years of each
+  shoot (a pine's tufts) are near 1, needles along the whole branch lower.
+- ``j_share``: the share of the limbs (order-1 branches) shaped like a J: leaving the trunk
+  heading below level and ending heading up (a Douglas-fir's limbs).
+- ``flat_share``: the share of leaf triangles (by area) facing within 30 degrees of straight
+  up or down: a fir's flat sprays open to the sky are high, hanging curtains low.
 """
 
 from __future__ import annotations
@@ -34,6 +44,9 @@ LOW_QUANTILE = 0.02
 HANG_DROP = 0.05
 TIP_ZONE = 0.8
 BANDS = 10
+INNER = 0.4
+END_YEARS = 3
+FLAT_COS = float(np.cos(np.radians(30.0)))
 
 
 @dataclass(frozen=True)
@@ -47,12 +60,18 @@ class Traits:
     leader_reaches_top: bool
     stems_at_base: int
     leaf_vertices: int
+    inner_share: float = 0.0
+    flat_share: float = 0.0
+    near_end_share: float = 0.0
+    j_share: float = 0.0
 
     def row(self) -> str:
         return (f"H {self.height:5.1f} m  W/H {self.wh:4.2f}  crown from {self.crown_base:4.2f}"
                 f"  widest at {self.widest_at:4.2f}  hanging {self.hanging_share:4.2f}"
                 f"  tips {self.tip_share:4.2f}  leader {'yes' if self.leader_reaches_top else 'no '}"
-                f"  stems {self.stems_at_base}")
+                f"  stems {self.stems_at_base}  inner {self.inner_share:4.2f}"
+                f"  flat {self.flat_share:4.2f}  near end {self.near_end_share:4.2f}"
+                f"  J {self.j_share:4.2f}")
 
 
 def leaf_positions(model) -> np.ndarray:
@@ -74,7 +93,7 @@ def measure(model) -> Traits:
     leaf_ids = _leaf_vertex_ids(model)
     leaf = pos[leaf_ids]
     if len(leaf) == 0:
-        crown_base = widest_at = hanging = tips = 0.0
+        crown_base = widest_at = hanging = tips = inner = flat = 0.0
     else:
         crown_base = float(np.quantile(leaf[:, 2], LOW_QUANTILE)) / height
         widest_at = _widest_band(leaf, height)
@@ -85,11 +104,64 @@ def measure(model) -> Traits:
         on_branch = nodes.parent[frond]                 # the node the frond hangs from
         along = arc[on_branch] / np.maximum(length[on_branch], 1e-9)
         tips = float((along >= TIP_ZONE).mean())
+        inner = _inner_share(leaf)
+        flat = _flat_share(mesh)
     trunk = (nodes.order == 0) & (nodes.type != FROND)
     leader = bool(nodes.position[trunk, 2].max() >= 0.9 * height) if trunk.any() else False
     starts = (nodes.type == BEGIN) & (nodes.order <= 1) & (nodes.position[:, 2] < 0.1 * height)
     return Traits(height, width / height, crown_base, widest_at, hanging, tips, leader,
-                  int(starts.sum()), len(leaf))
+                  int(starts.sum()), len(leaf), inner, flat, _near_end_share(nodes),
+                  _j_share(nodes))
+
+
+def _near_end_share(nodes) -> float:
+    """Share of fronds whose node is at most END_YEARS iterations before its branch's last."""
+    wood = nodes.type != FROND
+    last = np.full(int(nodes.branch.max()) + 1, -1)
+    np.maximum.at(last, nodes.branch[wood], nodes.iteration[wood])
+    on = nodes.parent[nodes.type == FROND]
+    if len(on) == 0:
+        return 0.0
+    return float((last[nodes.branch[on]] - nodes.iteration[on] <= END_YEARS).mean())
+
+
+def _j_share(nodes) -> float:
+    """Share of order-1 branches whose first node heads below level and whose last node
+    heads up."""
+    wood = nodes.type != FROND
+    limbs = np.flatnonzero((nodes.type == BEGIN) & (nodes.order == 1))
+    if len(limbs) == 0:
+        return 0.0
+    j = 0
+    for begin in limbs:
+        own = np.flatnonzero(wood & (nodes.branch == nodes.branch[begin]))
+        tip = own[np.argmax(nodes.iteration[own])]
+        j += nodes.direction[begin, 2] < 0.0 and nodes.direction[tip, 2] > 0.0
+    return j / len(limbs)
+
+
+def _inner_share(leaf: np.ndarray) -> float:
+    """Share of leaf vertices nearer the trunk's axis (the root's vertical) than INNER of
+    the crown's reach in their band of BANDS (its leaves' 95 % quantile distance)."""
+    r = np.hypot(leaf[:, 0], leaf[:, 1])
+    edges = np.linspace(leaf[:, 2].min(), leaf[:, 2].max(), BANDS + 1)
+    band = np.clip(np.searchsorted(edges, leaf[:, 2], side="right") - 1, 0, BANDS - 1)
+    reach = np.zeros(BANDS)
+    for b in range(BANDS):
+        if (band == b).any():
+            reach[b] = np.quantile(r[band == b], 0.95)
+    return float((r < INNER * reach[band]).mean())
+
+
+def _flat_share(mesh) -> float:
+    """Area share of leaf triangles whose normal is within 30 degrees of the vertical."""
+    tris = mesh.triangles[mesh.material_index == LEAVES]
+    p = mesh.positions.astype(np.float64)
+    n = np.cross(p[tris[:, 1]] - p[tris[:, 0]], p[tris[:, 2]] - p[tris[:, 0]])
+    area = np.linalg.norm(n, axis=1)
+    ok = area > 0
+    cos = np.abs(n[ok, 2]) / area[ok]
+    return float(area[ok][cos >= FLAT_COS].sum() / max(area[ok].sum(), 1e-12))
 
 
 def _widest_band(leaf: np.ndarray, height: float) -> float:

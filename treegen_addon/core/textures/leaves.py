@@ -614,7 +614,7 @@ def _leaves_pine_tuft(size: int, seed: int, palette: _Palette) -> tuple:
         shoots.append((d, length))
     for i, (d, length) in enumerate(shoots):
         lo, hi = palette.leaf(i, PINE_NEEDLE, PINE_NEEDLE_TIP)
-        _brush_shoot(card, np.asarray(BASE), d, length, needle, 90, lo, hi, width, seed, i,
+        _brush_shoot(card, np.asarray(BASE), d, length, needle, 70, lo, hi, width, seed, i,
                      from_share=0.45, theta=(18.0, 55.0), ranks=False)
     return card.finish()
 

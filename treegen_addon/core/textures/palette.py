@@ -37,8 +37,8 @@ SCOTS_GREY = np.array([0.36, 0.30, 0.26])     # the thick grey-brown plates of i
 DOUGLAS_RIDGE = np.array([0.46, 0.26, 0.16])  # a Douglas-fir's corky red-brown ridges
 DOUGLAS_CORK = np.array([0.58, 0.40, 0.27])   # their paler weathered crests
 DOUGLAS_FURROW = np.array([0.11, 0.05, 0.03])
-FIR_GREY = np.array([0.34, 0.35, 0.34])       # a silver fir's smooth grey bark
-FIR_PALE = np.array([0.50, 0.50, 0.47])
+FIR_GREY = np.array([0.27, 0.28, 0.27])       # a silver fir's smooth grey bark
+FIR_PALE = np.array([0.40, 0.40, 0.38])
 FIR_RESIN = np.array([0.20, 0.19, 0.17])      # the rims of its resin blisters
 
 LEAF_GREEN = np.array([0.20, 0.42, 0.10])
