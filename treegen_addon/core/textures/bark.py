@@ -177,7 +177,7 @@ def _bark_scots_pine(size: int, seed: int) -> tuple:
     plate = _ramp(gap_px, 2.0 * width, 6.0 * width)
     # How far up the tree: 0 in the plated foot, 1 in the orange crown (periodic: back to
     # the foot's bark in the last 5 % of V, where the image wraps).
-    upper = _ramp(v, 0.3, 0.45) * (1.0 - _ramp(v, 0.95, 1.0))
+    upper = _ramp(v, 0.3, 0.45) * (1.0 - _ramp(v, 0.85, 1.0))
     fresh = _hash01(cell, np.zeros_like(cell), seed + 5)
     grain = _fbm(grid, 64, 64, seed + 7, 2)
     flakes = _fbm(grid, 24, 96, seed + 6, 2)          # papery flakes, round the stem
@@ -219,11 +219,11 @@ def _bark_fir(size: int, seed: int) -> tuple:
     rgb = _mix(FIR_GREY, FIR_PALE, _ramp(mottle, 0.2, 0.85))
     # Blisters: one per cell of a grid, the cells about as tall on the tree as wide (the
     # image spans the tree's height), kept where the cell's hash says so.
-    f1, _, cell = _worley(u, v, 10, 120, seed + 3)
+    f1, _, cell = _worley(u, v, 12, 40, seed + 3)
     keep = _hash01(cell, np.ones_like(cell), seed + 4) < 0.35
-    radius = 0.3 / 10.0                 # in image widths across U, as _worley measures
+    radius = 0.3 / 12.0                 # in image widths across U, as _worley measures
     blister = keep * _ramp(1.0 - f1 / radius, 0.0, 0.6)
-    rim = keep * _ramp(1.0 - np.abs(f1 - radius) / (0.3 * radius), 0.0, 1.0)
+    rim = keep * _ramp(1.0 - np.abs(f1 - radius) / (0.5 * radius), 0.0, 1.0)
     rgb = _mix(rgb, FIR_RESIN, 0.5 * rim)
     rgb = rgb * (1.0 + 0.12 * blister)[..., None]
     grain = _fbm(grid, 48, 96, seed + 5, 2)

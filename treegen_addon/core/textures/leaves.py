@@ -491,7 +491,7 @@ def _needle_strokes(card: _Card, starts, ends, width: float, base, tip, shade) -
         w = width * (1.0 - 0.65 * t) + 0.35 * pixel
         # Half a pixel of soft edge: needles are too thin for a full pixel each side.
         cov = np.clip(0.5 + 2.0 * (w - d) / pixel, 0.0, 1.0) * (t < 1.0)
-        colour = _mix(base, tip, 0.6 * t ** 1.5) * (0.65 + 0.45 * k)
+        colour = _mix(base, tip, 0.6 * t ** 1.5) * (0.8 + 0.4 * k)   # 1 on average
         card.over(box, colour, cov)
 
 
@@ -521,16 +521,30 @@ def _shoot_needles(start, direction, length: float, needle: float, count: int, *
     return p0, ends, depth, 0.5 + 0.5 * depth
 
 
+def _inside_card(points: np.ndarray, pixel: float) -> bool:
+    """Whether every point keeps MARGIN (and two pixels) clear of the card's edges, except
+    near the bottom centre, where the shoots attach."""
+    lo, hi = MARGIN + 2 * pixel, 1.0 - MARGIN - 2 * pixel
+    u, v = points[:, 0], points[:, 1]
+    bottom_ok = (v >= lo) | (np.abs(u - BASE[0]) < 0.05)
+    return bool(((u >= lo) & (u <= hi) & (v <= hi) & bottom_ok).all())
+
+
 def _brush_shoot(card, start, direction, length, needle, count, lo, hi, width, seed, index,
                  **how) -> np.ndarray:
-    """One shoot with its needles: those behind it, the shoot, those in front."""
-    p0, ends, depth, shade = _shoot_needles(start, direction, length, needle, count,
-                                            seed=seed, index=index, **how)
+    """One shoot with its needles: those behind it, the shoot, those in front; the shoot
+    shortened until its needles stay inside the card."""
+    for _ in range(60):
+        p0, ends, depth, shade = _shoot_needles(start, direction, length, needle, count,
+                                                seed=seed, index=index, **how)
+        if _inside_card(ends, card.pixel):
+            break
+        length *= 0.95
     order = np.argsort(depth, kind="stable")
     back, front = order[depth[order] < 0.0], order[depth[order] >= 0.0]
     _needle_strokes(card, p0[back], ends[back], width, lo, hi, shade[back])
     end = np.asarray(start) + np.asarray(direction) * length
-    card.twig(np.array([start, end]), 0.0040, 0.0016, CONIFER_SHOOT)
+    card.twig(np.array([start, end]), 0.0030, 0.0012, CONIFER_SHOOT)
     _needle_strokes(card, p0[front], ends[front], width, lo, hi, shade[front])
     return end
 
@@ -570,10 +584,14 @@ def _needle_branchlet(size: int, seed: int, palette: _Palette, *, needle: float,
     card = _Card(size)
     reach = needle * 1.15 + MARGIN
     width = max(1.3 / 512, 1.1 / size)
-    for i, (start, d, length) in enumerate(_branchlet(rng, reach, side_angle, side_count)):
+    shoots = _branchlet(rng, reach, side_angle, side_count)
+    for i, (start, d, length) in enumerate(shoots):
         lo, hi = palette.leaf(i, *colours)
+        # The lead's needles start a needle's reach up, clear of the card's bottom edge.
+        lead = i == len(shoots) - 1
+        begin = (MARGIN + 0.8 * needle) / length if lead else 0.04
         _brush_shoot(card, start, d, length, needle, max(8, int(density * length)), lo, hi,
-                     width, seed, i, from_share=0.04, theta=theta, ranks=ranks)
+                     width, seed, i, from_share=begin, theta=theta, ranks=ranks)
     return card.finish()
 
 
