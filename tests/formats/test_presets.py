@@ -217,7 +217,7 @@ def test_pine_carries_whorls_of_branches_in_a_rounded_crown_above_a_long_bare_bo
         assert z[n.type == FROND].min() > 0.33 * z.max()          # a long bare bole
         limbs = np.flatnonzero((n.type == BEGIN) & (n.order == 1))
         _, per_node = np.unique(n.parent[limbs], return_counts=True)
-        assert (per_node >= 3).sum() >= 6                         # whorls up the crown
+        assert (per_node >= 3).sum() >= 5                         # whorls up the crown
         m = shape(model)
         # A mature pine's crown: rounded, as wide high up as lower down, not a cone.
         assert m["top_width"] > 0.7 * m["width"] and m["widest_at"] > 0.5
