@@ -32,8 +32,9 @@ from . import normals
 from .noise import _fbm, _hash01, _lookup, _mix, _pixels, _ramp, _rgba, _value_noise, _worley
 from .palette import (BARK_FURROW, BARK_LICHEN, BARK_RIDGE, BEECH_DARK, BEECH_GREEN,
                       BEECH_LIGHT, BIRCH_CREAM, BIRCH_DARK, BIRCH_WHITE, DOUGLAS_CORK,
-                      DOUGLAS_FURROW, DOUGLAS_RIDGE, FIR_GREY, FIR_PALE, FIR_RESIN, PINE_FISSURE, PINE_OLD, PINE_PLATE,
-                      SCOTS_FLAKE, SCOTS_GREY, SCOTS_ORANGE)
+                      DOUGLAS_FURROW, DOUGLAS_RIDGE, FIR_GREY, FIR_PALE, FIR_RESIN,
+                      PINE_FISSURE, PINE_OLD, PINE_PLATE, SCOTS_FLAKE, SCOTS_GREY,
+                      SCOTS_ORANGE)
 
 
 def _bark_furrowed(size: int, seed: int) -> np.ndarray:

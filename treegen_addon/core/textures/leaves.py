@@ -50,8 +50,9 @@ from .palette import (BLOSSOM_LEAF, BLOSSOM_LEAF_TIP, CHERRY_TWIG, CONIFER_SHOOT
                       PINE_NEEDLE, PINE_NEEDLE_TIP, SPRUCE_NEEDLE, SPRUCE_NEEDLE_TIP, STAMEN,
                       TINTS, TWIG_BROWN, WILLOW_GREEN, WILLOW_RIB, WILLOW_TIP, WILLOW_TWIG,
                       _luma, _Palette)
-from .raster import (MARGIN, _along, _segment_distance, _bezier, _Card, _fitted_leaf, _inside_box, _lanceolate,
-                     _leaflet, _ovate, _polyline_length, _rotate, _shrink_to_fit)
+from .raster import (MARGIN, _along, _bezier, _Card, _fitted_leaf, _inside_box, _lanceolate,
+                     _leaflet, _ovate, _polyline_length, _rotate, _segment_distance,
+                     _shrink_to_fit)
 
 BASE = (0.5, -0.01)   # just below the bottom edge, so twigs and stalks reach the border
 # The textbook's frond alpha-test reference value: a leaf card's pixel is drawn where its
