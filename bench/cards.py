@@ -15,18 +15,13 @@ card). ``transparent_area_cutout`` is the cut card's transparent area in units o
 
 from __future__ import annotations
 
-import json
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
+from common import ROOT, write_json
 
 from treegen_addon.core.geometry import leaf_outline
-from treegen_addon.core import textures  # noqa: E402
-from treegen_addon.core.geometry.mesh import frond_layout  # noqa: E402
+from treegen_addon.core import textures
+from treegen_addon.core.geometry.mesh import frond_layout
 
 
 def measure(out_dir: Path | None = None) -> dict:
@@ -48,8 +43,7 @@ def measure(out_dir: Path | None = None) -> dict:
         }
     result = {"texture_size": leaf_outline.TEXTURE_SIZE, "kinds": kinds}
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "bench-cards.json").write_text(json.dumps(result, indent=1))
+        write_json(out_dir / "bench-cards.json", result)
     return result
 
 

@@ -2,12 +2,15 @@
 its action in Blender (curves and keys, the same bulk writer as the tree builder's, no
 channel groups above 500 bones as there), and its share of the .glb (a file with only that
 clip against one with none). The default tree has one clip (Breeze), so its cost is what
-``op_action`` of bench.py already measures; the other clips cost only when asked for.
+``op_action`` of bench.py (operator_stages.py) already measures; the other clips cost only
+when asked for.
 
     python bench/clips.py                  # alone; bench/bench.py prints it too (full run)
     python bench/clips.py --seed 2
+    python bench/clips.py --wind-model layered   # the layered wind's clips (docs/wind.md)
 
-Written to ``out/bench-clips.json`` as ``{"workload", "seed", "bones", "blender_version",
+Written to ``out/bench-clips.json`` (``out/bench-clips-layered.json`` for the layered wind)
+as ``{"workload", "seed", "wind_model", "bones", "blender_version",
 "clips": {"<clip>": {"core_seconds", "action_seconds", "curves", "keys_per_curve",
 "glb_bytes"}}, "glb_bytes_without_clips", "load_average", "cpus"}``; seconds are the
 median of 3 runs.
@@ -16,27 +19,23 @@ median of 3 runs.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
-import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
+from common import LARGE, ROOT, perf, write_json
+from scene import exit_process
 
-import bpy  # noqa: E402
+import bpy
 
-from treegen_addon.blender import animation, build, clip_tracks, export  # noqa: E402
-from treegen_addon.blender.export import scene as export_scene  # noqa: E402
-from treegen_addon.core import build_tree  # noqa: E402
-from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS  # noqa: E402
-from treegen_addon.core.motion.clips import build_clips  # noqa: E402
-from treegen_addon.core.params import TreeGrowthProperties  # noqa: E402
-from treegen_addon.core.motion.wind import rest_space_axes  # noqa: E402
+from treegen_addon.blender import animation, build, clip_tracks, export
+from treegen_addon.blender.export import scene as export_scene
+from treegen_addon.core import build_tree
+from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS
+from treegen_addon.core.motion.clips import build_clips
+from treegen_addon.core.params import TreeGrowthProperties
+from treegen_addon.core.motion.wind import rest_space_axes
 
 RUNS = 3
 
@@ -44,9 +43,9 @@ RUNS = 3
 def _median_time(fn) -> float:
     times = []
     for _ in range(RUNS):
-        t0 = time.perf_counter()
+        t0 = perf()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(perf() - t0)
     return statistics.median(times)
 
 
@@ -98,19 +97,22 @@ def measure(large: dict, seed: int = 1, out_dir: Path | None = None) -> dict:
         for name in clips:
             clips[name]["glb_bytes"] = _glb_bytes(
                 base.replace(animation_clips=name), tmp) - without
-    result = {"workload": "W-large", "seed": seed, "bones": len(model.bones),
+    result = {"workload": "W-large", "seed": seed, "wind_model": base.wind_model,
+              "bones": len(model.bones),
               "blender_version": ".".join(map(str, bpy.app.version)),
               "clips": clips, "glb_bytes_without_clips": without,
               "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
               "cpus": os.cpu_count()}
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "bench-clips.json").write_text(json.dumps(result, indent=1))
+        name = "bench-clips.json" if base.wind_model == "chapter" else \
+            f"bench-clips-{base.wind_model}.json"
+        write_json(out_dir / name, result)
     return result
 
 
 def table(result: dict) -> str:
-    lines = [f"== animation clips on {result['workload']} seed {result['seed']} "
+    lines = [f"== animation clips on {result['workload']} seed {result['seed']}, "
+             f"{result.get('wind_model', 'chapter')} wind "
              f"({result['bones']} bones, Blender {result['blender_version']}; glb without "
              f"clips {result['glb_bytes_without_clips'] / 1e6:.2f} MB; load average "
              f"{result['load_average'][0]} -> {result['load_average'][1]} on "
@@ -124,17 +126,14 @@ def table(result: dict) -> str:
 
 
 def main() -> int:
-    from bench import LARGE
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=ROOT / "out")
+    parser.add_argument("--wind-model", default="chapter", choices=("chapter", "layered"))
     args = parser.parse_args()
-    print(table(measure(LARGE, args.seed, args.out)))
+    print(table(measure(dict(LARGE, wind_model=args.wind_model), args.seed, args.out)))
     return 0
 
 
 if __name__ == "__main__":
-    rc = main()
-    if bpy.app.version < (4, 3, 0):
-        export.exit_now(rc)
-    sys.exit(rc)
+    exit_process(main())

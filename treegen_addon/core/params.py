@@ -26,6 +26,7 @@ from .param_values import ParameterError, coerce, field_kind, range_text  # noqa
 SECTIONS = ("Trunk", "Splitting", "Bending", "Shape", "Mesh & Bones", "Leaves", "Twigs", "Wind",
             "Materials", "Surroundings", "Limits")
 OBSTACLE_RESPONSES = ("deflect", "stop")
+WIND_MODELS = ("chapter", "layered")
 
 # The Weber-Penn crown envelopes (Creating and Rendering Realistic Trees, 1995), plus "none"
 # for the chapter's tree; core/growth/shape.py holds their formulas.
@@ -190,6 +191,15 @@ class TreeGrowthProperties:
     dominant_trunk: bool = _p(
         False, "The trunk's continuation never bends at random and never ends at a split, so "
         "it stays straight and leads the tree to its top", section="Shape")
+    trunk_fork_iteration: int = _p(
+        0, "At this iteration the trunk ends in a fork of trunk_fork_branches limbs: a short "
+        "trunk vanishing into scaffold limbs, no leader (an oak, a cherry, a willow); 0: the "
+        "chapter, the trunk splits and ends only by chance", section="Shape", lo=0, hi=400)
+    trunk_fork_branches: int = _p(
+        3, "Limbs the trunk forks into at trunk_fork_iteration", section="Shape", lo=2, hi=8)
+    trunk_fork_angle: float = _p(
+        35.0, "How far the limbs of a trunk fork lean away from the trunk (the split cone "
+        "still turns every other new branch)", section="Shape", unit="deg", lo=0.0, hi=90.0)
 
     # --- Mesh & Bones ------------------------------------------------------------------
     branch_resolution: int = _p(
@@ -269,6 +279,9 @@ class TreeGrowthProperties:
         "always gets one): needles on the last years of each shoot, a bare inner crown, as "
         "a pine's. 0: on every node from min_frond_create_iteration on (the chapter)",
         section="Leaves", lo=0, hi=400)
+    end_frond_at_tip: bool = _p(
+        False, "The frond a branch end always gets sits at the tip itself instead of one "
+        "segment back (the chapter), so no branch ends in bare wood", section="Leaves")
     frond_min_size: tuple = _p(
         (0.75, 0.75, 1.125), "Frond size on the thinnest branches: X, Y half widths of the two "
         "crossed quads, Z their height", section="Leaves", unit="m", lo=0.0, hi=100.0,
@@ -363,6 +376,33 @@ class TreeGrowthProperties:
     storm_gustiness: float = _p(
         0.6, "Storm clip: how far the sway's strength falls between gusts (0: even)",
         section="Wind", lo=0.0, hi=1.0)
+    # The layered wind (issue 31, core/motion/layered_wind.py); "chapter" keeps the seed's
+    # sway, and with it every parameter below is unused.
+    wind_model: str = _p(
+        "chapter", "How the wind clips move: chapter (the seed's sway, one period for the "
+        "whole tree, delayed and scaled by depth) or layered (a lean into the wind that grows "
+        "with wind speed, broadband sway in layers - trunk, branches at frequencies that fall "
+        "with the length they carry, twigs - and gusts that travel downwind across a grove; "
+        "each clip loops over its period, see docs/wind.md)", section="Wind",
+        choices=WIND_MODELS)
+    wind_speed: float = _p(
+        5.0, "Layered wind: Breeze's wind speed (the lean grows as speed^wind_drag_exponent, "
+        "the sway as speed; gusts travel at it)", section="Wind", unit="m/s", lo=0.1,
+        hi=60.0)
+    calm_speed: float = _p(
+        2.0, "Layered wind: Calm's wind speed", section="Wind", unit="m/s", lo=0.1, hi=60.0)
+    storm_speed: float = _p(
+        14.0, "Layered wind: Storm's wind speed", section="Wind", unit="m/s", lo=0.1, hi=60.0)
+    wind_lean: float = _p(
+        6.0, "Layered wind: the mean downwind lean of the trunk's top at 10 m/s (a branch "
+        "leans 0.6 of it against its base); the sway's size follows it", section="Wind",
+        unit="deg", lo=0.0, hi=60.0)
+    wind_drag_exponent: float = _p(
+        1.3, "Layered wind: the lean grows as wind speed to this power (plants: 1 to 1.5, as "
+        "leaves and branches streamline; a rigid body: 2)", section="Wind", lo=0.5, hi=2.0)
+    wind_gusts: int = _p(
+        2, "Layered wind: gusts a loop (each rises fast and falls slowly; a clip's gustiness "
+        "sets how far its lean and sway surge)", section="Wind", lo=1, hi=32)
     grow_duration: float = _p(
         8.0, "Grow clip: seconds from a seedling at the root to the full tree",
         section="Wind", unit="s", lo=0.1, hi=3600.0)
@@ -437,6 +477,25 @@ class TreeGrowthProperties:
     light_sky_weight: float = _p(
         0.0, "Pull of each node toward the sky direction (eta)", section="Surroundings",
         lo=0.0, hi=10.0)
+    light_vigour: bool = _p(
+        False, "With light: light is vigour - each year the light the buds receive is "
+        "allocated down the tree and back (Borchert-Honda, Palubicki et al. 2009), so shoots "
+        "in light grow longer and shaded ones shorter or stall, relative to the chapter's",
+        section="Surroundings")
+    light_apical_control: float = _p(
+        0.5, "With light vigour: a split's share for its continuation per unit of light "
+        "(lambda; above 0.5 the main axis is favoured, below it the new branches)",
+        section="Surroundings", lo=0.0, hi=1.0)
+    light_vigour_contrast: int = _p(
+        4, "With light vigour: the power a bud's light is raised to before it is allocated "
+        "(1: in proportion to the light, as Palubicki et al.; higher: shade weighs more)",
+        section="Surroundings", lo=1, hi=16)
+    light_vigour_max: float = _p(
+        2.0, "With light vigour: the longest shoot, as a multiple of the chapter's",
+        section="Surroundings", lo=0.0, hi=10.0)
+    light_vigour_stall: float = _p(
+        0.5, "With light vigour: a shoot whose vigour is below this share of the chapter's "
+        "stops growing (a new branch is not grown)", section="Surroundings", lo=0.0, hi=1.0)
     obstacle_response: str = _p(
         "deflect", "A branch growing into an obstacle turns aside (deflect) or stops there",
         section="Surroundings", choices=OBSTACLE_RESPONSES)
