@@ -10,6 +10,7 @@ its parameters are at their defaults, so the chapter's tree stays bit-identical:
   chapter), and :meth:`Shape.split_count` - how many start at a whorl;
 * :meth:`Shape.split_scale` - the split chances by branch order;
 * :meth:`Shape.droop` - the pull of gravity on a continuation's direction;
+* :meth:`Shape.frond_near_tip` - whether a frond may grow so far from its branch's end;
 * :attr:`Shape.straight_trunk` - the trunk keeps its line and is never ended by a split;
 * :meth:`Shape.trunk_fork` - the trunk ends in a fork of limbs at a chosen iteration.
 
@@ -153,6 +154,16 @@ class Shape:
         if scale == 1.0 or fork:
             return dims
         return (dims[0] * scale, dims[1] * scale, dims[2])
+
+    # -- fronds ------------------------------------------------------------------------
+    def frond_near_tip(self, branch: BranchState, iteration: int) -> bool:
+        """Whether a frond may grow at a node being grown with ``iteration`` on ``branch``:
+        always in the chapter; with frond_tip_iterations = n > 0 only on the branch's last
+        n nodes before its END (the needles of a pine's last years of shoot). A node is
+        grown with its own iteration + 1 (the root and its first child share 0), and the
+        END's is the branch's end, so the last n nodes are grown with end - n + 1 .. end."""
+        n = self.p.frond_tip_iterations
+        return n <= 0 or branch.end - iteration < n
 
     def split_scale(self, order: int) -> float:
         """Factor on the split chances of a node of this order (1 for the chapter)."""
