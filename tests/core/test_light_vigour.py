@@ -128,9 +128,12 @@ def _bare_trunk_fronds(model) -> int:
 
 
 def test_shade_sheds_the_fronds_of_a_bare_trunk_in_a_grove():
-    p = load_preset("spruce").replace(seed=1, grove_columns=3, grove_rows=3, grove_spacing=3.0)
+    # The spruce with fronds all along its trunk (the preset keeps them to the branches'
+    # tips, frond_tip_iterations): in a grove, those below the lowest limb are shaded off.
+    p = load_preset("spruce").replace(seed=1, grove_columns=3, grove_rows=3,
+                                      grove_spacing=3.0, frond_tip_iterations=0)
     unlit = build_grove(p)
-    assert sum(_bare_trunk_fronds(m) for m, _ in unlit) > 0     # the spruce has them
+    assert sum(_bare_trunk_fronds(m) for m, _ in unlit) > 0     # unlit, they have some
     lit = build_grove(p.replace(light=True))
     assert [_bare_trunk_fronds(m) for m, _ in lit] == [0] * 9
     assert sum(m.stats["shed_trunk_fronds"] for m, _ in lit[:1]) > 0

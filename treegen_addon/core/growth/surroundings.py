@@ -198,8 +198,11 @@ class _Stand:
             return
         start = self.pos0[g].copy()
         q = par[has_parent]
+        # A frond sits at its parent node, or at the parent's segment end where it was
+        # grown at a branch tip (end_frond_at_tip); anything else starts at the segment end.
         frond = (self.type0[g[has_parent]] == FROND)[:, None]
-        start[has_parent] = np.where(frond, self.pos[q],
+        at_tip = (self.pos0[g[has_parent]] != self.pos0[q]).any(axis=1)[:, None]
+        start[has_parent] = np.where(frond & ~at_tip, self.pos[q],
                                      self.pos[q] + self.dir[q] * self.length[q, None])
         d = self.dir0[g].copy()
         stop = self.cut[g].copy()
