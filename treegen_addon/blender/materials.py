@@ -63,6 +63,8 @@ import numpy as np
 
 from ..core import textures
 from ..core.textures import normals
+from ..formats import texture_cache
+from . import texture_store
 
 GENERATED_SIZE = 512
 GENERATED_IMAGE_NAMES = {"bark": "TreeGen_Bark", "leaves": "TreeGen_Leaves"}
@@ -498,9 +500,11 @@ def _load_user_image(kind: str, image_path: str):
     return image, created
 
 
-# Generating and PNG-encoding a 512 px texture costs ~0.25 s; loading its PNG back takes under
-# a millisecond. The first generated image of each (part, key) in a session fills this cache.
+# Generating and PNG-encoding a 512 px texture costs 0.3-1.5 s; loading its PNG back takes
+# under a millisecond. The first generated image of each (part, key) in a session fills this
+# cache, from the disk cache (formats/texture_cache.py) when that has it, else by painting.
 _png_cache: dict = {}
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def _image_name(kind: str, texture: str, name: str = "color") -> str:
@@ -527,8 +531,13 @@ def _generated_image(kind: str, texture: str, name: str = "color"):
                 and image.get("treegen_map", "color") == name):
             return image, False
     if (kind, texture, name) not in _png_cache:
-        _fill_cache(kind, texture)
-    return _image_from_png(kind, texture, name, *_png_cache[kind, texture, name]), True
+        _fill_cache(kind, texture, name)
+    try:
+        return _image_from_png(kind, texture, name, *_png_cache[kind, texture, name]), True
+    except ValueError:   # bytes Blender cannot read back: paint them again, not from disk
+        texture_store.forget(_disk_key(kind, texture, name))
+        _fill_cache(kind, texture, name, from_disk=False)
+        return _image_from_png(kind, texture, name, *_png_cache[kind, texture, name]), True
 
 
 def _generated_maps(kind: str, texture: str, created: list) -> dict:
@@ -553,15 +562,29 @@ def _surface(kind: str, texture: str) -> dict:
     return {"color": s.color, "normal": s.normal}
 
 
-def _fill_cache(kind: str, texture: str) -> None:
-    """Generate the colour and maps of (kind, texture) once, as PNG bytes in the cache."""
-    for name, pixels in _surface(kind, texture).items():
-        image = _render_generated(kind, texture, name, pixels)
+def _disk_key(kind: str, texture: str, name: str) -> dict:
+    return texture_cache.make_key(what="image", part=kind, texture=texture, map=name,
+                                  size=GENERATED_SIZE)
+
+
+def _fill_cache(kind: str, texture: str, name: str, *, from_disk: bool = True) -> None:
+    """Put map ``name`` of (kind, texture) into the session's cache as PNG bytes: from the
+    disk cache (blender/texture_store.py) when it holds a sound entry, else painted, with
+    the part's other maps (one painting gives them all), and written to the disk cache."""
+    found = texture_store.read(_disk_key(kind, texture, name)) if from_disk else None
+    mean = found[1].get("mean") if found is not None else None
+    if (isinstance(mean, list) and len(mean) == 4
+            and all(isinstance(c, (int, float)) for c in mean)):
+        _png_cache[kind, texture, name] = (found[0], [float(c) for c in mean])
+        return
+    for map_name, pixels in _surface(kind, texture).items():
+        image = _render_generated(kind, texture, map_name, pixels)
         try:
-            _png_cache[kind, texture, name] = (bytes(image.packed_file.data),
-                                               list(image["treegen_mean"]))
+            png, mean = bytes(image.packed_file.data), list(image["treegen_mean"])
         finally:
             bpy.data.images.remove(image)
+        _png_cache[kind, texture, map_name] = (png, mean)
+        texture_store.write(_disk_key(kind, texture, map_name), png, {"mean": mean})
 
 
 def _render_generated(kind: str, texture: str, name: str, pixels: np.ndarray):
@@ -585,12 +608,19 @@ def _image_from_png(kind: str, texture: str, map_name: str, png: bytes, mean: li
     """A packed image from cached PNG bytes, through a temporary file that is removed again
     (images.load is the API's one way to turn encoded bytes into an image)."""
     name = _image_name(kind, texture, map_name)
+    # Blender decodes an image lazily (image.size would decode it: ~17 ms at 512 px), so
+    # the bytes are checked for a PNG's signature and header here instead.
+    if png[:8] != PNG_SIGNATURE or png[12:16] != b"IHDR":
+        raise ValueError(f"cached image {name!r} is not a PNG")
     path = os.path.join(bpy.app.tempdir or os.path.dirname(__file__),
                         f"treegen_{kind}_{texture}_{map_name}_{os.getpid()}.png")
     with open(path, "wb") as f:
         f.write(png)
     try:
-        image = bpy.data.images.load(path)
+        try:
+            image = bpy.data.images.load(path)
+        except RuntimeError as exc:
+            raise ValueError(f"unreadable cached image {name!r}: {exc}") from None
         try:
             if map_name != "color":
                 image.colorspace_settings.name = "Non-Color"

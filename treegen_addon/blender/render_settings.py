@@ -16,6 +16,8 @@ import functools
 from ..core import textures
 from ..core.geometry import leaf_outline
 from ..core.geometry.leaf_layers import leaf_layers, opaque_share
+from ..formats import texture_cache
+from . import texture_store
 
 # A user's own leaf image is not read back (a 4K image is 64 M floats): its cards count as
 # this sparse, as the sparsest built-in kind is.
@@ -25,9 +27,19 @@ COVERAGE_SIZE = 128
 
 @functools.lru_cache(maxsize=None)
 def kind_opaque_share(kind: str) -> float:
-    """The share of the generated ``kind`` leaf card the material keeps (not transparent)."""
-    return opaque_share(textures.leaf_texture(kind, COVERAGE_SIZE, 0)[..., 3],
-                        textures.ALPHA_CUTOFF)
+    """The share of the generated ``kind`` leaf card the material keeps (not transparent).
+    Painting the card costs 0.1-0.25 s, so the share is kept in the textures' disk cache
+    (blender/texture_store.py) beside the images, and painted only when that lacks it."""
+    key = texture_cache.make_key(what="opaque_share", kind=kind, size=COVERAGE_SIZE,
+                                 cutoff=textures.ALPHA_CUTOFF)
+    found = texture_store.read(key)
+    share = found[1].get("share") if found is not None else None
+    if isinstance(share, float) and 0.0 <= share <= 1.0:
+        return share
+    share = opaque_share(textures.leaf_texture(kind, COVERAGE_SIZE, 0)[..., 3],
+                         textures.ALPHA_CUTOFF)
+    texture_store.write(key, b"", {"share": share})
+    return share
 
 
 def transparent_bounces_needed(model) -> int:

@@ -4,9 +4,8 @@ No bpy here."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from ..formats import presets
+from ..formats.version import treegen_version  # noqa: F401 - the command's records name it
 from ..formats.tree_task import FORMATS  # noqa: F401 - the formats --format offers
 from ..core.params import field_infos
 
@@ -58,22 +57,4 @@ def user_preset_dir():
         return None
     from ..blender.preset_folder import user_preset_dir
     return user_preset_dir()
-
-
-
-def treegen_version() -> str | None:
-    """The extension's version (blender_manifest.toml beside the package), or the installed
-    distribution's (pip install: pyproject.toml, the same number)."""
-    try:
-        import tomllib
-        manifest = Path(__file__).resolve().parents[2] / "blender_manifest.toml"
-        with open(manifest, "rb") as fh:
-            return tomllib.load(fh).get("version")
-    except (OSError, ValueError, ImportError):
-        pass
-    try:
-        from importlib import metadata
-        return metadata.version("treegen")
-    except (ImportError, ValueError, metadata.PackageNotFoundError):
-        return None
 
