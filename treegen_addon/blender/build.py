@@ -197,6 +197,7 @@ def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
     ledger = Ledger()
     ledger.undo(collision.detach(old_capsules))
     try:
+        _blank_parts(old_parts, ledger)
         new_arm = ledger.add(bpy.data.armatures.new(old_arm.name))
         new_arm.display_type = old_arm.display_type
         arm_ob.data = new_arm
@@ -252,12 +253,22 @@ def _write_capsules(arm_ob, model, render_name, ledger):
     collision.write_capsules(arm_ob, found, render_name, ledger)
 
 
+def _blank_parts(parts: dict, ledger):
+    """Give each of a regrown tree's part objects new, empty mesh data before anything else
+    changes. Why: writing the bones enters and leaves Edit Mode, and each mode switch
+    updates the view layer, which would evaluate the old mesh (Armature modifier and all)
+    against the half-built armature: on the willow (198,000 vertices) two such updates
+    cost 45-60 ms of a 320 ms regrow; on empty meshes they cost about 1 ms."""
+    for ob in parts.values():
+        ob.data = ledger.add(bpy.data.meshes.new(ob.data.name if ob.data else ob.name))
+
+
 def _part_object(arm_ob, name, key, reuse, reused, collections, ledger):
-    """The mesh object for part ``key``: the one in ``reuse`` with new (empty) mesh data
-    (``key`` is added to ``reused``), else a new object parented to the armature."""
+    """The mesh object for part ``key``: the one in ``reuse``, whose mesh data
+    _blank_parts made new and empty (``key`` is added to ``reused``), else a new object
+    parented to the armature."""
     ob = (reuse or {}).get(key)
     if ob is not None:
-        ob.data = ledger.add(bpy.data.meshes.new(ob.data.name if ob.data else name))
         reused.add(key)
         return ob
     ob = ledger.add(mesh.new_mesh_object(name, collections))
@@ -364,7 +375,10 @@ def _drop_old(arm_ob, old_arm, old_parts, old_meshes, reused):
     that were not reused; give the new data the old names. Only TreeGen's data is touched."""
     for key, ob in old_parts.items():
         if key not in reused:
+            blank = ob.data
             bpy.data.objects.remove(ob)
+            if blank is not None and not blank.users:
+                bpy.data.meshes.remove(blank)
     for key, data in old_meshes.items():
         if data is None or data.users:
             continue

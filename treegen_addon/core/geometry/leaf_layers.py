@@ -45,16 +45,13 @@ def leaf_layers(mesh: MeshArrays, opaque_fraction: float | None = None) -> int:
     leaf = mesh.material_index == LEAF_MATERIAL
     if not leaf.any():
         return 0
-    corners = mesh.positions[mesh.triangles[leaf]].astype(np.float64)   # (T, 3, 3)
-    areas = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
-                                          corners[:, 2] - corners[:, 0]), axis=1)
-    centres = corners.mean(axis=1)
-    lo, hi = centres.min(axis=0), centres.max(axis=0)
+    areas, centres = _triangle_areas_and_centres(mesh.positions, mesh.triangles[leaf])
+    lo, hi = centres.min(axis=1), centres.max(axis=1)
     # Cells at least twice a card's size: a card's area then lands in the column it crosses.
     cell = max(MIN_CELL, float((hi - lo).max()) / CELLS, 2.0 * math.sqrt(np.median(areas)))
     shape = np.maximum(1, np.ceil((hi - lo) / cell).astype(np.int64) + 1)
-    index = np.minimum(((centres - lo) / cell).astype(np.int64), shape - 1)
-    flat = np.ravel_multi_index(index.T, shape)
+    index = np.minimum(((centres - lo[:, None]) / cell).astype(np.int64), (shape - 1)[:, None])
+    flat = np.ravel_multi_index(index, shape)
     area = np.bincount(flat, weights=areas, minlength=int(np.prod(shape))).reshape(shape)
     density = area / cell ** 3
     worst = 0.0
@@ -66,6 +63,23 @@ def leaf_layers(mesh: MeshArrays, opaque_fraction: float | None = None) -> int:
     elif opaque_fraction is not None and opaque_fraction >= 1.0:
         worst = 0.0                       # opaque cards: no ray passes one
     return int(min(MAX_LAYERS, math.ceil(worst)))
+
+
+def _triangle_areas_and_centres(positions: np.ndarray, triangles: np.ndarray):
+    """Each triangle's area (T,) and centroid, as three rows (3, T), in float64.
+
+    Spelt out per component, in rows: np.cross and np.linalg.norm on (T, 3) rows, and
+    min, max and the cell index of (T, 3) centres, cost 10x as much (willow, 84,000 leaf
+    triangles: about 75 ms against 7) for the same operations in the same order, so the
+    same bits."""
+    columns = np.ascontiguousarray(positions.T, dtype=np.float64)
+    # take keeps the rows contiguous (columns[:, idx] does not: its min costs 20x).
+    p0, p1, p2 = (np.take(columns, triangles[:, i], axis=1) for i in range(3))
+    (ax, ay, az), (bx, by, bz) = p1 - p0, p2 - p0
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    return 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz), (p0 + p1 + p2) / 3.0
 
 
 def opaque_share(alpha: np.ndarray, cutoff: float) -> float:
