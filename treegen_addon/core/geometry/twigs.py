@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from .. import rows
 from ..model import Nodes
 from ..params import TreeGrowthProperties
 
@@ -71,7 +72,7 @@ def twig_hash(uids: np.ndarray, salt: int) -> np.ndarray:
 
 
 def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    n = np.sqrt((v * v).sum(axis=-1, keepdims=True))
+    n = rows.length(v)[..., None]
     ok = n > 1e-9
     return np.where(ok, v / np.where(ok, n, 1.0), fallback)
 
@@ -169,9 +170,9 @@ def _leaves(uids, point, tangent, right, ortho, p, layout, card):
         c, s = (1.0, 0.0) if last else (math.cos(lean), math.sin(lean))
         leaf_axis = _unit(along * c + side * s, along)
         face = SKY + (side * LEVEL) * SIDE_TURN
-        face = face - leaf_axis * (face * leaf_axis).sum(axis=1, keepdims=True)
+        face = face - leaf_axis * rows.dot(face, leaf_axis)[:, None]
         face = _unit(face, side)
-        leaf_right = _unit(np.cross(face, leaf_axis), right)
+        leaf_right = _unit(rows.cross(face, leaf_axis), right)
         across = (leaf_size / 2.0 * layout.side[:leaf_v])[:, :, None]
         up = (leaf_size * layout.up[:leaf_v])[:, :, None]
         leaves[:, i] = (point(t)[:, None, :] + leaf_right[:, None, :] * across
