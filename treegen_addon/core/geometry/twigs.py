@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from .. import rows
+from . import rows
 from ..model import Nodes
 from ..params import TreeGrowthProperties
 
