@@ -24,8 +24,9 @@ keys are documented there) and the tables, with the targets.
 
 After the workloads it prints the leaf cards' overdraw per leaf kind, full quad and cut-out
 (bench/cards.py, written to ``out/bench-cards.json``: shares of card area, not timed), and
-on the full run, after the batch throughput, what each animation clip costs on W-large
-(bench/clips.py, ``out/bench-clips.json``).
+on the full run every built-in preset's Add Tree and Regenerate with the phase split
+(bench/presets.py, ``out/bench-presets.json``), then, after the batch throughput, what each
+animation clip costs on W-large (bench/clips.py, ``out/bench-clips.json``).
 """
 
 from __future__ import annotations
@@ -54,6 +55,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--core-only", action="store_true", help="only the core stages")
     ap.add_argument("--profile", metavar="WORKLOAD", help="cProfile one operator call")
     ap.add_argument("--out", default=str(ROOT / "out"), help="output directory (bench.json)")
+    ap.add_argument("--presets", action=argparse.BooleanOptionalAction, default=None,
+                    help="also Add Tree and Regenerate of every built-in preset, with the "
+                         "phase split (bench/presets.py; default: on for the full run)")
     ap.add_argument("--batch", action=argparse.BooleanOptionalAction, default=None,
                     help="also trees/s of generate --jobs 2 and --cluster local:2 on "
                          "W-default (bench/throughput.py; default: on for the full run)")
@@ -131,6 +135,10 @@ def main(argv=None) -> int:
     import cards
     print(cards.table(cards.measure(out_dir)))
     print()
+    if args.presets or (args.presets is None and is_full_run(args)):
+        import presets
+        print(presets.table(presets.measure(out_dir, log=log)))
+        print()
     if args.batch or (args.batch is None and is_full_run(args)):
         import clips
         import throughput

@@ -38,3 +38,28 @@ def test_bench_quick_writes_documented_json(tmp_path):
         assert s["min"] <= s["median"] <= s["max"]
     assert entry["ratio_over_floor"]["median"] > 0
     assert all(isinstance(t["met"], bool) for t in entry["targets"])
+
+
+def test_presets_table_writes_documented_json(tmp_path):
+    """bench/presets.py on two presets: each row has the documented keys, the phases are
+    times that fit inside their Regenerate, and the tree's counts are the preset's."""
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "presets.py"),
+                           "--presets", "palm,lab_tree", "--out", str(tmp_path)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "regen" in proc.stdout and "lab_tree" in proc.stdout
+    doc = json.loads((tmp_path / "bench-presets.json").read_text())
+    assert list(doc["presets"]) == ["palm", "lab_tree"] and doc["regen_runs"] == 5
+    for row in doc["presets"].values():
+        assert row["add_cold"] > 0 and row["add"] > 0 and row["frame"] > 0
+        assert 0 < row["regen_min"] <= row["regen"]
+        phases = row["regen_phases"]
+        assert set(phases) == {"growth", "foliage", "mesh_arrays", "blender_writes",
+                               "view_layer", "other"}
+        assert phases["growth"] > 0 and phases["blender_writes"] > 0
+        assert sum(v for k, v in phases.items() if k != "other") <= row["regen"] * 1.5
+    from treegen_addon.core import build_tree
+    from treegen_addon.formats import presets
+    for preset_id, row in doc["presets"].items():
+        stats = build_tree(presets.load_preset(preset_id)).stats
+        assert (row["triangles"], row["bones"]) == (stats["triangles"], stats["bones"])
