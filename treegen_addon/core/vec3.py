@@ -36,11 +36,17 @@ def normalize(a):
 def rotate(v, axis, angle_deg):
     """Rotate v about the unit axis by angle (right-handed, Rodrigues)."""
     t = math.radians(angle_deg)
-    c, s = math.cos(t), math.sin(t)
-    k = axis
-    kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2]
-    kxv = cross(k, v)
-    f = kv * (1.0 - c)
-    return (v[0] * c + kxv[0] * s + k[0] * f,
-            v[1] * c + kxv[1] * s + k[1] * f,
-            v[2] * c + kxv[2] * s + k[2] * f)
+    return rotate_cs(v, axis, math.cos(t), math.sin(t))
+
+
+def rotate_cs(v, axis, c, s):
+    """``rotate`` by the angle whose cosine and sine are ``c`` and ``s`` (two rotations by
+    one angle share them). Spelt out in locals - growth's hottest line, 26,000 calls a
+    willow - with the products and sums of the textbook form in its order, so the same bits:
+    v c + (k x v) s + k (k . v)(1 - c)."""
+    k0, k1, k2 = axis
+    v0, v1, v2 = v
+    f = (k0 * v0 + k1 * v1 + k2 * v2) * (1.0 - c)
+    return (v0 * c + (k1 * v2 - k2 * v1) * s + k0 * f,
+            v1 * c + (k2 * v0 - k0 * v2) * s + k1 * f,
+            v2 * c + (k0 * v1 - k1 * v0) * s + k2 * f)

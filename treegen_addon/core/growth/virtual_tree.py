@@ -24,6 +24,7 @@ from ..model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_
 from ..numbers import number_text
 from ..params import TreeGrowthProperties
 from ..vec3 import add as _add, cross as _cross, normalize as _normalize, rotate as _rotate
+from ..vec3 import rotate_cs as _rotate_cs
 from ..vec3 import scale as _scale
 from .shape import BranchState, Shape
 
@@ -77,21 +78,25 @@ class _Grower:
         the original (parent) direction by [-rotate/2, rotate/2]; re-orthogonalize right.
         A given ``turn`` (degrees, beyond the chapter) is added to the random turn, and the
         bend keeps its sign, so the turn alone says where around the parent it leans."""
-        azimuth = min_cone + (max_cone - min_cone) * self.rng.random()
-        polar = rotate * self.rng.random() - rotate / 2.0
-        if self.chance(50.0):
+        draw = self.rng.random
+        azimuth = min_cone + (max_cone - min_cone) * draw()
+        polar = rotate * draw() - rotate / 2.0
+        if draw() * 100.0 < 50.0:   # self.chance(50.0), inlined: growth's hot path
             azimuth = -azimuth
         if turn is not None:   # the random turn becomes a jitter about the regular one
             azimuth, polar = abs(azimuth), turn + polar
         normal = self.dir[uid]
         right = self.right[uid]
         d = _rotate(normal, right, azimuth)
-        d = _rotate(d, normal, polar)
-        r = _rotate(right, normal, polar)
-        ortho = _cross(d, r)
-        r = _normalize(_cross(ortho, d))
-        self.dir[uid] = _normalize(d)
-        self.right[uid] = r
+        t = math.radians(polar)   # both turns about the normal share its cosine and sine
+        c, s = math.cos(t), math.sin(t)
+        d0, d1, d2 = _rotate_cs(d, normal, c, s)
+        r0, r1, r2 = _rotate_cs(right, normal, c, s)
+        # ortho = d x r, right = normalize(ortho x d), dir = normalize(d): vec3's cross and
+        # normalize spelt out (the same operations in the same order).
+        o0, o1, o2 = d1 * r2 - d2 * r1, d2 * r0 - d0 * r2, d0 * r1 - d1 * r0
+        self.right[uid] = _normalize((o1 * d2 - o2 * d1, o2 * d0 - o0 * d2, o0 * d1 - o1 * d0))
+        self.dir[uid] = _normalize((d0, d1, d2))
 
     # -- node creation -------------------------------------------------------------------
     def new_node(self, kind, parent, position, direction, right, dims, iteration, segment,
@@ -175,13 +180,14 @@ class _Grower:
                 and p.min_split_size <= dims[1] <= p.max_split_size):
             # Three independent draws, in order; the last success wins.
             scale = self.shape.split_scale(branch.order)   # 1 on a trunk, and in the chapter
-            if self.chance(p.two_split_chance * scale):
+            draw = self.rng.random   # self.chance, inlined: growth's hot path
+            if draw() * 100.0 < p.two_split_chance * scale:
                 new_count = 2
-            if self.chance(p.three_split_chance * scale):
+            if draw() * 100.0 < p.three_split_chance * scale:
                 new_count = 3
-            if self.chance(p.four_split_chance * scale):
+            if draw() * 100.0 < p.four_split_chance * scale:
                 new_count = 4
-            if new_count > 1 and self.chance(p.split_end_chance) and not straight:
+            if new_count > 1 and draw() * 100.0 < p.split_end_chance and not straight:
                 ends = True
         step = branch.step
         limbs = self.shape.trunk_fork(branch.order, iteration)
@@ -194,11 +200,12 @@ class _Grower:
             ends = True  # too thin or short for another full step
         child_dims = (max(dims[0] - sx, 0.0), max(dims[1] - sy, 0.0), max(dims[2] - sz, 0.0))
         direction = self.dir[node]
+        (x, y, z), (dx, dy, dz), length = self.pos[node], direction, dims[2]
         child = self.new_node(END if ends else SEGMENT, node,
-                              _add(self.pos[node], _scale(direction, dims[2])),
+                              (x + dx * length, y + dy * length, z + dz * length),
                               direction, self.right[node], child_dims, iteration,
                               self.segment[node] + 1, branch.order)
-        if self.chance(p.segment_deviation_chance) and not straight:
+        if self.rng.random() * 100.0 < p.segment_deviation_chance and not straight:
             self.deviate(child, p.segment_deviation_min_cone, p.segment_deviation_max_cone,
                          p.segment_deviation_rotate)
             d = self.dir[child]
@@ -314,8 +321,11 @@ def _can_step(dims, step, steps: float) -> bool:
 
 
 def _orthonormal_right(direction, right):
-    ortho = _cross(direction, right)
-    return _normalize(_cross(ortho, direction))
+    """normalize((direction x right) x direction), the crosses spelt out."""
+    d0, d1, d2 = direction
+    r0, r1, r2 = right
+    o0, o1, o2 = d1 * r2 - d2 * r1, d2 * r0 - d0 * r2, d0 * r1 - d1 * r0
+    return _normalize((o1 * d2 - o2 * d1, o2 * d0 - o0 * d2, o0 * d1 - o1 * d0))
 
 
 def _explosion_message(p: TreeGrowthProperties) -> str:
