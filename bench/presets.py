@@ -11,8 +11,12 @@ Per preset, in one warm process, from a clean factory scene:
   (formats/texture_cache.py) holds them - what a user's second Blender session waits for;
 * ``add_cold``: the same with an empty disk cache too (the first session ever: the textures
   are painted);
-* ``regen``: ``bpy.ops.object.treegen_regenerate()`` on that tree, the median of 5 (and
-  ``regen_min``);
+* ``regen``: ``bpy.ops.object.treegen_regenerate()`` on that tree, regrown from scratch
+  (its cached last build forgotten first: what an edit of its shape costs), the median of
+  5 (and ``regen_min``);
+* ``regen_wind``: the same after an edit of the wind alone (``wind_strength``), which
+  rewrites only the clips of the cached build (blender/build.py ``_LAST_BUILDS``), median
+  of 5;
 * ``regen_phases``: the medians of the phases inside those calls, timed by wrapping the
   product's own functions: ``growth`` (core growth.grow), ``foliage`` (the leaf cards and
   twigs: core/geometry/mesh.py ``_fronds``, ``_twig_fronds``), ``mesh_arrays`` (the rest
@@ -47,6 +51,7 @@ from treegen_addon.formats import presets as preset_files, texture_cache
 
 REGEN_RUNS = 5
 FRAMES = (10, 20)
+WIND_STRENGTHS = (0.35, 0.45)
 PHASES = ("growth", "foliage", "mesh_arrays", "blender_writes", "view_layer", "other")
 LIVE_SECONDS = 0.1   # the issue's budget: an edit that regrows within this still feels live
 
@@ -86,6 +91,7 @@ class PhaseProbe:
         from treegen_addon.core import build as core_build
         from treegen_addon.core.geometry import mesh as core_mesh
         self._wrap(build, "build_tree", "core")
+        self._wrap(build, "regrow_tree", "core")
         self._wrap(core_build, "grow", "growth")
         self._wrap(core_mesh, "_fronds", "foliage")
         self._wrap(core_mesh, "_twig_fronds", "foliage")
@@ -128,7 +134,12 @@ def _add(preset_id: str) -> float:
     return perf() - t0
 
 
-def _regenerate() -> tuple[float, dict]:
+def _regenerate(full: bool = True) -> tuple[float, dict]:
+    """One Regenerate and its phases; ``full``: the tree's last build forgotten first, so
+    it regrows from scratch (an edit of its shape), not from the cached build."""
+    from treegen_addon.blender import build
+    if full:
+        build._LAST_BUILDS.clear()
     probe = PhaseProbe().install()
     try:
         t0 = perf()
@@ -138,6 +149,17 @@ def _regenerate() -> tuple[float, dict]:
     finally:
         probe.remove()
     return total, probe.phases(total)
+
+
+def _wind_edit(i: int) -> float:
+    """Regenerate after an edit of the wind alone (wind_strength): the cached build's
+    bones and meshes stay, only the clips are rewritten (blender/build.py _LAST_BUILDS)."""
+    from treegen_addon.blender.properties import updates_muted
+    settings = bpy.context.view_layer.objects.active.treegen
+    with updates_muted():
+        settings.wind_strength = WIND_STRENGTHS[i % 2]
+    bpy.context.view_layer.update()   # the edit's own evaluation is not the regrow's
+    return _regenerate(full=False)[0]
 
 
 def _frame() -> float:
@@ -150,14 +172,15 @@ def _frame() -> float:
     return statistics.median(times[1:])
 
 
-def measure_preset(preset_id: str, *, cold: bool) -> dict:
-    row = {"add_cold": _add(preset_id)} if cold else {}
+def measure_preset(preset_id: str) -> dict:
+    row = {"add_cold": _add(preset_id)}   # (and it fills the disk cache for the next)
     row["add"] = _add(preset_id)
     regens = [_regenerate() for _ in range(REGEN_RUNS)]
     totals = [t for t, _ in regens]
     row["regen"] = statistics.median(totals)
     row["regen_min"] = min(totals)
     row["regen_phases"] = {k: statistics.median(p[k] for _, p in regens) for k in PHASES}
+    row["regen_wind"] = statistics.median(_wind_edit(i) for i in range(REGEN_RUNS))
     row["frame"] = _frame()
     stats = bpy.context.view_layer.objects.active.treegen.stats()
     row["triangles"] = stats.get("triangles")
@@ -165,9 +188,9 @@ def measure_preset(preset_id: str, *, cold: bool) -> dict:
     return row
 
 
-def measure(out_dir: Path | None = None, ids=None, *, cold: bool = True, log=print) -> dict:
-    """Every built-in preset (or ``ids``); with ``cold`` also the first Add Tree without the
-    disk cache. The disk cache is a temporary folder for the run."""
+def measure(out_dir: Path | None = None, ids=None, *, log=print) -> dict:
+    """Every built-in preset (or ``ids``). The disk cache is a temporary folder for the
+    run."""
     ids = ids or [info.id for info in preset_files.list_presets(user_dir=None) if info.builtin]
     before = os.getloadavg()
     saved = os.environ.get(texture_cache.CACHE_DIR_ENV)
@@ -176,7 +199,7 @@ def measure(out_dir: Path | None = None, ids=None, *, cold: bool = True, log=pri
         os.environ[texture_cache.CACHE_DIR_ENV] = folder
         try:
             for preset_id in ids:
-                rows[preset_id] = measure_preset(preset_id, cold=cold)
+                rows[preset_id] = measure_preset(preset_id)
                 log(f"  {preset_id}: regenerate {1000 * rows[preset_id]['regen']:.0f} ms")
         finally:
             if saved is None:
@@ -194,12 +217,12 @@ def table(result: dict) -> str:
     ms = lambda s: f"{1000 * s:7.1f}"   # noqa: E731
     lines = ["== built-in presets: Add Tree and Regenerate (ms; Regenerate the median of "
              f"{result['regen_runs']}, * over {1000 * LIVE_SECONDS:.0f} ms), where it goes",
-             f"{'preset':16}{'add cold':>9}{'add':>8}{'regen':>8} {'frame':>7}{'tris':>9}"
+             f"{'preset':16}{'add cold':>9}{'add':>8}{'regen':>8} {'wind':>7}{'frame':>7}{'tris':>9}"
              f"{'bones':>6} |" + "".join(f"{k[:10]:>11}" for k in PHASES)]
     for pid, r in result["presets"].items():
         slow = "*" if r["regen"] > LIVE_SECONDS else " "
-        cold = ms(r["add_cold"]) if "add_cold" in r else "      -"
-        lines.append(f"{pid:16}{cold:>9}{ms(r['add']):>8}{ms(r['regen'])}{slow}{ms(r['frame'])}"
+        lines.append(f"{pid:16}{ms(r['add_cold']):>9}{ms(r['add']):>8}{ms(r['regen'])}{slow}"
+                     f"{ms(r['regen_wind'])}{ms(r['frame'])}"
                      f"{r['triangles']:9d}{r['bones']:6d} |"
                      + "".join(f"{ms(r['regen_phases'][k]):>11}" for k in PHASES))
     before, after = result["loadavg"]
@@ -211,12 +234,11 @@ def table(result: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--presets", help="comma-separated preset ids (default: every built-in)")
-    ap.add_argument("--no-cold", action="store_true", help="skip the Add Tree without cache")
     ap.add_argument("--out", default=str(ROOT / "out"))
     args = ap.parse_args(argv)
     register_addon()
     ids = args.presets.split(",") if args.presets else None
-    print(table(measure(Path(args.out), ids, cold=not args.no_cold)))
+    print(table(measure(Path(args.out), ids)))
     return 0
 
 

@@ -8,14 +8,18 @@ any stage removes it again and leaves the scene as it was.
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
+from collections import OrderedDict
+from dataclasses import dataclass
 
 import bpy
 
 import mathutils
 
 from ..core import build_tree
+from ..core.build import CLIP_FIELDS, MATERIAL_FIELDS, regrow_tree
 from ..core.geometry import colliders
 from ..core.grove import build_grove, is_grove
 from ..core.params import TreeGrowthProperties
@@ -35,6 +39,7 @@ WIND_ROTATION = clip_tracks.WIND_ROTATION
 # weights took 144 s in one object, 8 s in eight; see blender/mesh.py branch_runs). Levels
 # of detail and one-object-per-branch trees are not split.
 PART_BONES = 8192
+_build_counter = itertools.count()
 
 
 class Ledger:
@@ -169,26 +174,39 @@ def _store_grove(arm_ob, params, index, place):
     arm_ob[surroundings.GROVE_PLACE_KEY] = list(place)
 
 
-def _grown(context, arm_ob, params):
-    """The model Regenerate builds: the tree alone, or its place in its regrown grove."""
+def _grown(context, arm_ob, params, previous=None):
+    """The model Regenerate builds, the grove's parameters when it is a grove's tree, and
+    the parameters changed since ``previous`` when the model shares its geometry (see
+    core.build.regrow_tree; None otherwise): the tree alone, or its place in its regrown
+    grove (always grown anew)."""
     index = arm_ob.get(surroundings.GROVE_INDEX_KEY)
     if index is None or not is_grove(params):
         space = arm_ob.matrix_world.copy()
-        return build_tree(params, surroundings.obstacle_triangles(context, space)), None
+        model, changed = regrow_tree(previous, params,
+                                     surroundings.obstacle_triangles(context, space))
+        return model, None, changed
     place = mathutils.Vector(arm_ob.get(surroundings.GROVE_PLACE_KEY, (0.0, 0.0, 0.0)))
     space = arm_ob.matrix_world @ mathutils.Matrix.Translation(-place)
     grove = build_grove(params, surroundings.obstacle_triangles(context, space))
     if index >= len(grove):
         raise ValueError(f"this tree was number {index + 1} of its grove, which now has "
                          f"{len(grove)} trees: raise grove_columns/grove_rows or add places")
-    return grove[index][0], params.replace(seed=grove[0][0].params.seed)
+    return grove[index][0], params.replace(seed=grove[0][0].params.seed), None
 
 
 def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
     """Rebuild ``arm_ob``'s tree in place: same objects, names, transforms, parents,
-    collections and materials. On error the previous tree stays as it was."""
+    collections and materials. On error the previous tree stays as it was. When only wind
+    or material parameters changed since the tree was built (and it is as it was built),
+    only its clips or materials are rewritten (_rewrite_in_place)."""
     started = time.perf_counter()
-    model, grove_params = _grown(context, arm_ob, params)
+    previous = _previous_build(arm_ob)
+    model, grove_params, changed = _grown(context, arm_ob, params,
+                                          previous and previous.model)
+    if changed is not None:
+        _rewrite_in_place(context, arm_ob, model, changed)
+        _store(arm_ob, model, started, bounces=previous.bounces)
+        return model
     old_parts = {_part_key(p): p for p in tree_parts(arm_ob)}
     old_arm = arm_ob.data
     old_meshes = {key: ob.data for key, ob in old_parts.items()}
@@ -215,6 +233,68 @@ def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
     if grove_params is not None:
         params_into(arm_ob.treegen, grove_params)
     return model
+
+
+# The model each tree was last built from, so that a change of wind or material parameters
+# alone rewrites only the clips or materials (on the willow a wind edit then takes about
+# 20 ms instead of 250). By the armature object's session_uid; the two trees built last
+# only (a willow's model holds about 20 MB of arrays). An entry counts only while the tree
+# is as that build left it: the build's token in its stats (undo, redo and loading a file
+# bring back other stats), the same part objects with the same vertex counts, the bones.
+_LAST_BUILDS: "OrderedDict[int, LastBuild]" = OrderedDict()
+LAST_BUILDS_KEPT = 2
+BUILD_ID_KEY = "build_id"
+
+
+@dataclass
+class LastBuild:
+    token: str
+    model: object
+    parts: dict      # part key -> vertex count
+    bones: int
+    bounces: int
+
+
+def _remember_build(arm_ob, model, bounces: int) -> str:
+    token = f"{time.time_ns():x}-{next(_build_counter)}"
+    parts = {_part_key(p): len(p.data.vertices) for p in tree_parts(arm_ob) if p.data}
+    _LAST_BUILDS[arm_ob.session_uid] = LastBuild(token, model, parts,
+                                                 len(arm_ob.data.bones), bounces)
+    _LAST_BUILDS.move_to_end(arm_ob.session_uid)
+    while len(_LAST_BUILDS) > LAST_BUILDS_KEPT:
+        _LAST_BUILDS.popitem(last=False)
+    return token
+
+
+def _previous_build(arm_ob) -> LastBuild | None:
+    """The tree's last build, if the tree is still as it left it (see _LAST_BUILDS) and it
+    has nothing drawn from its materials (an impostor is rendered from them)."""
+    last = _LAST_BUILDS.get(arm_ob.session_uid)
+    if (last is None or last.model.params.impostor
+            or arm_ob.treegen.stats().get(BUILD_ID_KEY) != last.token
+            or arm_ob.data is None or len(arm_ob.data.bones) != last.bones):
+        return None
+    parts = tree_parts(arm_ob)
+    if {_part_key(p): len(p.data.vertices) if p.data else -1 for p in parts} != last.parts:
+        return None
+    if any(p.data is None or len(p.data.materials) < 2 or None in p.data.materials[:2]
+           for p in parts):
+        return None
+    return last
+
+
+def _rewrite_in_place(context, arm_ob, model, changed: frozenset):
+    """The tree's bones and meshes stay; its materials and clips are rewritten as far as
+    ``changed`` (parameter names) reaches. On error what was created is removed again."""
+    ledger = Ledger()
+    try:
+        if changed & MATERIAL_FIELDS:
+            _refresh_materials(_current_materials(tree_parts(arm_ob)), model.params, ledger)
+        if changed & CLIP_FIELDS:
+            _write_wind(context, arm_ob, model, ledger)
+    except BaseException:
+        ledger.rollback()
+        raise
 
 
 def _part_key(ob) -> tuple:
@@ -392,14 +472,19 @@ def _drop_old(arm_ob, old_arm, old_parts, old_meshes, reused):
         arm_ob.data.name = name
 
 
-def _store(arm_ob, model, started):
+def _store(arm_ob, model, started, bounces: int | None = None):
+    """The parameters and stats on the tree, and the build remembered (_LAST_BUILDS);
+    ``bounces``: the transparent bounces when the leaves are those of the last build."""
     settings = arm_ob.treegen
     params_into(settings, model.params)
     settings.is_tree = True
     settings.last_error = ""
+    if bounces is None:
+        bounces = render_settings.transparent_bounces_needed(model)
     stats = dict(model.stats)
     stats["build_seconds"] = time.perf_counter() - started
-    stats["transparent_bounces"] = render_settings.transparent_bounces_needed(model)
+    stats["transparent_bounces"] = bounces
+    stats[BUILD_ID_KEY] = _remember_build(arm_ob, model, bounces)
     settings.stats_json = json.dumps(stats)
 
 

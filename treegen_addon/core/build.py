@@ -36,6 +36,40 @@ def build_tree(params: TreeGrowthProperties, obstacles=None) -> TreeModel:
     return finish_tree(used, nodes, branches, started, extra, obstacles)
 
 
+# Parameters that change only the animation clips (the Wind section: a tree regrown after a
+# change of these alone has the same nodes, bones and meshes), and those that change only
+# the materials (not leaf_kind or leaf_image: a cut-out card's outline follows them).
+CLIP_FIELDS = frozenset(f.name for f in dataclasses.fields(TreeGrowthProperties)
+                        if f.metadata.get("section") == "Wind")
+MATERIAL_FIELDS = frozenset({"bark_kind", "leaf_tint", "leaf_color", "bark_image"})
+
+
+def regrow_tree(previous: TreeModel | None, params: TreeGrowthProperties,
+                obstacles=None) -> tuple[TreeModel, frozenset | None]:
+    """``build_tree(params, obstacles)`` for a tree last grown as ``previous``, taking from
+    it what the change cannot have altered. Returns (model, changed): ``changed`` the names
+    of the parameters that differ from ``previous``'s when they are all CLIP_FIELDS or
+    MATERIAL_FIELDS - the model then shares ``previous``'s nodes, bones and meshes, with
+    its clips built anew - else None (a full build: no previous model, other parameters
+    changed, or obstacles that shape the tree). Either way the model equals a fresh
+    build's, bit for bit; the caller rewrites only what ``changed`` touches."""
+    params.validate()
+    if previous is None or affects(params, obstacles):
+        return build_tree(params, obstacles), None
+    started = time.perf_counter()
+    used = dataclasses.replace(params.single_precision(), seed=params.resolved_seed())
+    changed = frozenset(f.name for f in dataclasses.fields(used)
+                        if getattr(used, f.name) != getattr(previous.params, f.name))
+    if not changed <= CLIP_FIELDS | MATERIAL_FIELDS:
+        return build_tree(params, obstacles), None
+    clips = (build_clips(previous.bones, previous.nodes, used) if changed & CLIP_FIELDS
+             else previous.clips)
+    wind = next((clip for clip in clips if isinstance(clip, WindKeys)), None)
+    stats = {**previous.stats, "core_seconds": time.perf_counter() - started}
+    return dataclasses.replace(previous, params=used, clips=clips, wind=wind,
+                               stats=stats), changed
+
+
 def finish_tree(used: TreeGrowthProperties, nodes, branches, started: float,
                 extra: dict | None = None, obstacles=None,
                 place=(0.0, 0.0, 0.0)) -> TreeModel:
