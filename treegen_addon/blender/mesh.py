@@ -1,10 +1,14 @@
 """Mesh arrays -> a Blender mesh with UVs, materials indices, shading and vertex groups.
 
-Weights: ``VertexGroup.add`` costs time proportional to the whole mesh on every call
-(2,000 groups on 113,000 vertices: 0.4-0.7 s), so instead the weights go through a bmesh
-deform layer while the mesh still has only vertices - loading a vertex-only mesh into bmesh
-and back is cheap (~20 ms for 145,000 vertices), a full mesh would be 0.35 s. Loops and faces
-are added afterwards with foreach_set, which keeps the deform data.
+Weights: ``VertexGroup.add`` looks its group up in the object's list of groups once per
+index, so it costs the indices times the group's place in that list (2,000 groups on
+113,000 vertices: 0.4-0.7 s; bpy 5.0.1, 198,000 vertices: all in the first group 20 ms, in
+400 groups 92 ms), so instead the weights go through a bmesh deform layer while the mesh
+still has only vertices (the same 400 groups: 49 ms, of which 13 ms the round trip) -
+loading a vertex-only mesh into bmesh and back is cheap, a full mesh would be 0.35 s. Loops
+and faces are added afterwards with foreach_set, which keeps the deform data. (The
+attribute API does not hold vertex groups on 4.2 or 5.0; ``BMVert.copy_from`` of a weighted
+vertex is 4x slower than setting the weight.)
 """
 
 from __future__ import annotations
