@@ -98,3 +98,14 @@ def test_a_tree_changed_since_its_build_is_rebuilt(scene):
     arm_ob.treegen.stats_json = json.dumps(stats)
     _edit(arm_ob, wind_strength=0.6)
     assert _data(arm_ob)[0] != before[0]
+
+
+def test_regenerate_without_an_edit_rebuilds_the_tree(scene):
+    """Regenerate restores a tree moved by hand (same counts, other positions)."""
+    arm_ob = _add()
+    part = build.tree_parts(arm_ob)[0]
+    built = _positions(part)
+    part.data.vertices[0].co.z += 1.0
+    _edit(arm_ob)
+    part = build.tree_parts(arm_ob)[0]
+    assert np.array_equal(_positions(part), built)

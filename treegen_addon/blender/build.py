@@ -196,14 +196,14 @@ def _grown(context, arm_ob, params, previous=None):
 
 def regenerate_tree(context, arm_ob, params: TreeGrowthProperties):
     """Rebuild ``arm_ob``'s tree in place: same objects, names, transforms, parents,
-    collections and materials. On error the previous tree stays as it was. When only wind
-    or material parameters changed since the tree was built (and it is as it was built),
-    only its clips or materials are rewritten (_rewrite_in_place)."""
+    collections and materials. On error the previous tree stays as it was. When wind or
+    material parameters changed since the tree was built, and nothing else (the tree as
+    that build left it), only its clips or materials are rewritten (_rewrite_in_place)."""
     started = time.perf_counter()
     previous = _previous_build(arm_ob)
     model, grove_params, changed = _grown(context, arm_ob, params,
                                           previous and previous.model)
-    if changed is not None:
+    if changed:   # an unchanged Regenerate rebuilds (it restores a tree edited by hand)
         _rewrite_in_place(context, arm_ob, model, changed)
         _store(arm_ob, model, started, bounces=previous.bounces)
         return model

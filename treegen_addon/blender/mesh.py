@@ -101,15 +101,32 @@ def fill_mesh_object(ob, part: dict, bone_names: list):
     _write_faces(me, part)
 
 
+# VertexGroup.add costs about 100 ns an index plus 2.5 ns an index for each group before
+# its own in the object's list; the bmesh route about 320 ns a vertex (bpy 5.0.1, 4.2.23
+# alike). So add is the cheaper route while the mean place of the vertices' groups is below
+# about 90: a tree of few bones or most vertices on its first bones (poplar, 123 bones, mean
+# place 60: 21 ms against 37; oak, 372 bones, mean place 190: 41 against 21). Both write
+# the same weights.
+ADD_MEAN_GROUP_PLACE = 88
+
+
 def _write_weights(ob, vertex_bone: np.ndarray, bone_names: list):
     used, group_of_vertex = np.unique(vertex_bone, return_inverse=True)
-    for bone in used.tolist():
-        ob.vertex_groups.new(name=bone_names[bone])
+    group_of_vertex = group_of_vertex.reshape(-1)
+    groups = [ob.vertex_groups.new(name=bone_names[bone]) for bone in used.tolist()]
+    if len(group_of_vertex) and group_of_vertex.mean() < ADD_MEAN_GROUP_PLACE:
+        order = np.argsort(group_of_vertex, kind="stable")
+        ends = np.cumsum(np.bincount(group_of_vertex, minlength=len(groups))).tolist()
+        start = 0
+        for group, end in zip(groups, ends):
+            group.add(order[start:end].tolist(), 1.0, 'REPLACE')
+            start = end
+        return
     bm = bmesh.new()
     try:
         bm.from_mesh(ob.data)
         layer = bm.verts.layers.deform.verify()
-        for vert, group in zip(bm.verts, group_of_vertex.reshape(-1).tolist()):
+        for vert, group in zip(bm.verts, group_of_vertex.tolist()):
             vert[layer][group] = 1.0
         bm.to_mesh(ob.data)
     finally:
