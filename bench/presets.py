@@ -29,7 +29,8 @@ Per preset, in one warm process, from a clean factory scene:
 
 Written to ``out/bench-presets.json`` as ``{"presets": {"<id>": {...the keys above...}},
 "loadavg": [before, after]}``; times in seconds. The disk cache lives in a temporary folder
-for the run ($TREEGEN_CACHE_DIR), so the user's own is neither used nor touched.
+of the preset's own ($TREEGEN_CACHE_DIR), so the user's own is neither used nor touched
+and each preset's ``add_cold`` paints its textures.
 """
 
 from __future__ import annotations
@@ -196,9 +197,10 @@ def measure(out_dir: Path | None = None, ids=None, *, log=print) -> dict:
     saved = os.environ.get(texture_cache.CACHE_DIR_ENV)
     rows = {}
     with tempfile.TemporaryDirectory() as folder:
-        os.environ[texture_cache.CACHE_DIR_ENV] = folder
         try:
             for preset_id in ids:
+                # A disk cache of its own: empty for add_cold, which fills it for add.
+                os.environ[texture_cache.CACHE_DIR_ENV] = os.path.join(folder, preset_id)
                 rows[preset_id] = measure_preset(preset_id)
                 log(f"  {preset_id}: regenerate {1000 * rows[preset_id]['regen']:.0f} ms")
         finally:
