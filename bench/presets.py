@@ -39,7 +39,6 @@ import argparse
 import os
 import statistics
 import tempfile
-import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -219,8 +218,8 @@ def table(result: dict) -> str:
     ms = lambda s: f"{1000 * s:7.1f}"   # noqa: E731
     lines = ["== built-in presets: Add Tree and Regenerate (ms; Regenerate the median of "
              f"{result['regen_runs']}, * over {1000 * LIVE_SECONDS:.0f} ms), where it goes",
-             f"{'preset':16}{'add cold':>9}{'add':>8}{'regen':>8} {'wind':>7}{'frame':>7}{'tris':>9}"
-             f"{'bones':>6} |" + "".join(f"{k[:10]:>11}" for k in PHASES)]
+             f"{'preset':16}{'add cold':>9}{'add':>8}{'regen':>8} {'wind':>7}{'frame':>7}"
+             f"{'tris':>9}{'bones':>6} |" + "".join(f"{k[:10]:>11}" for k in PHASES)]
     for pid, r in result["presets"].items():
         slow = "*" if r["regen"] > LIVE_SECONDS else " "
         lines.append(f"{pid:16}{ms(r['add_cold']):>9}{ms(r['add']):>8}{ms(r['regen'])}{slow}"

@@ -11,8 +11,8 @@ from tests.core.test_determinism import assert_same_tree
 from treegen_addon.core import TreeGrowthProperties, build_tree
 from treegen_addon.core.build import CLIP_FIELDS, MATERIAL_FIELDS, regrow_tree
 
-BASE = TreeGrowthProperties(seed=3, max_iteration_count=14, animation_clips="breeze, calm, grow",
-                            shader_wind=True)
+BASE = TreeGrowthProperties(seed=3, max_iteration_count=14, shader_wind=True,
+                            animation_clips="breeze, calm, grow")
 
 
 def _same_clips(a, b):
