@@ -80,6 +80,11 @@ CHILD = textwrap.dedent(r'''
                       "is_tree": ob.treegen.is_tree if ob.type == 'ARMATURE' else None}
             for ob in bpy.data.objects}
         facts["active"] = bpy.context.active_object.name
+        # The generated textures went into the extension's own user folder.
+        store = importlib.import_module(module + ".treegen_addon.blender.texture_store")
+        facts["texture dir"] = store.folder()
+        facts["texture entries"] = sorted(
+            os.path.splitext(n)[1] for n in os.listdir(store.folder()))
 
         # Live editing reads its threshold from the add-on preferences of the install.
         live = importlib.import_module(module + ".treegen_addon.ui.live")
@@ -128,9 +133,11 @@ def built_zip(tmp_path_factory):
 
 def user_env(user: Path, home: Path) -> dict:
     """The environment of a Blender whose user folder is ``user`` (and home ``home``): no
-    checkout on the path, no preset folder or Blender variables of this process."""
+    checkout on the path, no preset or texture cache folder or Blender variables of this
+    process."""
     env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "TREEGEN_PRESET_DIR") and not k.startswith("BLENDER_")}
+           if k not in ("PYTHONPATH", "TREEGEN_PRESET_DIR", "TREEGEN_CACHE_DIR")
+           and not k.startswith("BLENDER_")}
     env.update(BLENDER_USER_RESOURCES=str(user), HOME=str(home))
     return env
 
@@ -201,6 +208,15 @@ def test_add_tree_from_the_installed_extension(installed):
     assert objects["Tree_Mesh"] == {"type": "MESH", "parent": "Tree", "bones": None,
                                     "is_tree": None}
     assert installed["active"] == "Tree"
+
+
+def test_textures_are_kept_in_the_extensions_user_folder(installed):
+    folder = Path(installed["texture dir"])
+    assert folder.is_relative_to(installed["_user"]) and folder.name == "textures"
+    # The bark's three maps, the leaves' two and the leaf share: a payload and a header each.
+    entries = installed["texture entries"]
+    assert set(entries) == {".bin", ".json"} and entries.count(".bin") == entries.count(".json")
+    assert entries.count(".bin") >= 6
 
 
 def test_live_editing_uses_the_installed_extensions_preferences(installed):
