@@ -19,7 +19,8 @@ Per preset, in one warm process, from a clean factory scene:
   of 5;
 * ``regen_phases``: the medians of the phases inside those calls, timed by wrapping the
   product's own functions: ``growth`` (core growth.grow), ``foliage`` (the leaf cards and
-  twigs: core/geometry/mesh.py ``_fronds``, ``_twig_fronds``), ``mesh_arrays`` (the rest
+  twigs: core/geometry/mesh.py ``_frond_blocks``, ``_place_fronds`` and the fronds kept
+  out of obstacles, clearance.py ``fit_fronds``), ``mesh_arrays`` (the rest
   of core.build_tree: skeleton, rings, levels of detail, shader wind, clips),
   ``blender_writes`` (bones, meshes, the wind action, materials), ``view_layer`` (the
   view-layer updates bpy.ops runs around every operator, the Edit Mode switches' included)
@@ -93,8 +94,9 @@ class PhaseProbe:
         self._wrap(build, "build_tree", "core")
         self._wrap(build, "regrow_tree", "core")
         self._wrap(core_build, "grow", "growth")
-        self._wrap(core_mesh, "_fronds", "foliage")
-        self._wrap(core_mesh, "_twig_fronds", "foliage")
+        self._wrap(core_mesh, "_frond_blocks", "foliage")
+        self._wrap(core_mesh, "_place_fronds", "foliage")
+        self._wrap(core_mesh.clearance, "fit_fronds", "foliage")
         for owner, attr in ((armature, "write_bones"), (mesh, "fill_mesh_object"),
                             (build, "_write_wind"), (build, "_refresh_materials")):
             self._wrap(owner, attr, "blender_writes")
