@@ -1,10 +1,14 @@
 """Mesh arrays -> a Blender mesh with UVs, materials indices, shading and vertex groups.
 
-Weights: ``VertexGroup.add`` costs time proportional to the whole mesh on every call
-(2,000 groups on 113,000 vertices: 0.4-0.7 s), so instead the weights go through a bmesh
-deform layer while the mesh still has only vertices - loading a vertex-only mesh into bmesh
-and back is cheap (~20 ms for 145,000 vertices), a full mesh would be 0.35 s. Loops and faces
-are added afterwards with foreach_set, which keeps the deform data.
+Weights: ``VertexGroup.add`` looks its group up in the object's list of groups once per
+index, so it costs the indices times the group's place in that list (2,000 groups on
+113,000 vertices: 0.4-0.7 s; bpy 5.0.1, 198,000 vertices: all in the first group 20 ms, in
+400 groups 92 ms), so instead the weights go through a bmesh deform layer while the mesh
+still has only vertices (the same 400 groups: 49 ms, of which 13 ms the round trip) -
+loading a vertex-only mesh into bmesh and back is cheap, a full mesh would be 0.35 s. Loops
+and faces are added afterwards with foreach_set, which keeps the deform data. (The
+attribute API does not hold vertex groups on 4.2 or 5.0; ``BMVert.copy_from`` of a weighted
+vertex is 4x slower than setting the weight.)
 """
 
 from __future__ import annotations
@@ -97,15 +101,32 @@ def fill_mesh_object(ob, part: dict, bone_names: list):
     _write_faces(me, part)
 
 
+# VertexGroup.add costs about 100 ns an index plus 2.5 ns an index for each group before
+# its own in the object's list; the bmesh route about 320 ns a vertex (bpy 5.0.1, 4.2.23
+# alike). So add is the cheaper route while the mean place of the vertices' groups is below
+# about 90: a tree of few bones or most vertices on its first bones (poplar, 123 bones, mean
+# place 60: 21 ms against 37; oak, 372 bones, mean place 190: 41 against 21). Both write
+# the same weights.
+ADD_MEAN_GROUP_PLACE = 88
+
+
 def _write_weights(ob, vertex_bone: np.ndarray, bone_names: list):
     used, group_of_vertex = np.unique(vertex_bone, return_inverse=True)
-    for bone in used.tolist():
-        ob.vertex_groups.new(name=bone_names[bone])
+    group_of_vertex = group_of_vertex.reshape(-1)
+    groups = [ob.vertex_groups.new(name=bone_names[bone]) for bone in used.tolist()]
+    if len(group_of_vertex) and group_of_vertex.mean() < ADD_MEAN_GROUP_PLACE:
+        order = np.argsort(group_of_vertex, kind="stable")
+        ends = np.cumsum(np.bincount(group_of_vertex, minlength=len(groups))).tolist()
+        start = 0
+        for group, end in zip(groups, ends):
+            group.add(order[start:end].tolist(), 1.0, 'REPLACE')
+            start = end
+        return
     bm = bmesh.new()
     try:
         bm.from_mesh(ob.data)
         layer = bm.verts.layers.deform.verify()
-        for vert, group in zip(bm.verts, group_of_vertex.reshape(-1).tolist()):
+        for vert, group in zip(bm.verts, group_of_vertex.tolist()):
             vert[layer][group] = 1.0
         bm.to_mesh(ob.data)
     finally:
@@ -171,7 +192,8 @@ def _write_wind_data(me, part: dict, triangles: np.ndarray):
     for (name, _, _), values in zip(WIND_UV_MAPS, uv_map_arrays(part["wind_color"],
                                                                 part["wind_uv"])):
         uv = me.attributes.new(name, 'FLOAT2', 'CORNER')
-        uv.data.foreach_set("vector", np.ascontiguousarray(values[corners]).ravel())
+        # np.take gathers rows 10x faster than values[corners] (willow: 1 ms, not 9).
+        uv.data.foreach_set("vector", np.take(values, corners, axis=0).ravel())
     me.uv_layers.active = me.uv_layers[UV_NAME]
     me.uv_layers[UV_NAME].active_render = True
 
