@@ -1,27 +1,56 @@
 # TreeGen developer commands. Everything sets itself up from nothing on first use.
-PYTHON ?= python3.11
-# The two Blender lines of the test matrix; VENV/REQ select one for single-venv targets.
-VENV ?= .venv
-REQ ?= requirements/bpy-5.0.txt
+
+# The Blender lines of the test matrix, oldest first: the oldest supported LTS, the newest
+# LTS, 5.0 (the last line on Python 3.11 and numpy 1.26) and the newest release. Each is a
+# venv made by its own Python from its pinned requirements file; the wheels of bpy 4.2 to
+# 5.0 are built for Python 3.11, those of 5.1 and later for Python 3.13.
 VENV42 ?= .venv42
 REQ42 ?= requirements/bpy-4.2.txt
+VENV45 ?= .venv45
+REQ45 ?= requirements/bpy-4.5.txt
+VENV50 ?= .venv
+REQ50 ?= requirements/bpy-5.0.txt
+VENV53 ?= .venv53
+REQ53 ?= requirements/bpy-5.3.txt
+LINE_VENVS = $(VENV42) $(VENV45) $(VENV50) $(VENV53)
+
+# A Python X.Y that runs: the one on the PATH, else pyenv's (whose `pythonX.Y` shim fails
+# unless pyenv selects that version, as on a CI machine whose global Python is another),
+# else the system's. `make PYTHON311=/path/to/python3.11` (or PYTHON313) overrides it.
+find_python = $(shell for p in python$(1) "$${PYENV_ROOT:-$$HOME/.pyenv}"/versions/$(1)*/bin/python$(1) \
+  /usr/local/bin/python$(1) /usr/bin/python$(1); do \
+  "$$p" -c 'import sys; sys.exit(sys.version_info[:2] != tuple(map(int, "$(1)".split("."))))' \
+  >/dev/null 2>&1 && { command -v "$$p"; exit 0; }; done; echo python$(1))
+PYTHON311 ?= $(call find_python,3.11)
+PYTHON313 ?= $(call find_python,3.13)
+
+# The venv of the single-venv targets (demo, build, bench, docs, ...): the 5.0 line unless
+# VENV names another (`make demo VENV=.venv53`); a VENV that is none of the lines is made
+# by PYTHON from REQ.
+VENV ?= $(VENV50)
+REQ ?= $(REQ50)
+PYTHON ?= $(PYTHON311)
 PY = $(VENV)/bin/python
 PYTEST_ARGS ?= -q
 
 .PHONY: chromium test test-one demo view bench bench-huge build wheel docs docs-images clean venv
 
 # A venv is (re)made when its requirements file changes.
-$(VENV)/.installed: $(REQ)
-	rm -rf $(VENV)
-	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r $(REQ)
-	touch $@
-
-$(VENV42)/.installed: $(REQ42)
-	rm -rf $(VENV42)
-	$(PYTHON) -m venv $(VENV42)
-	$(VENV42)/bin/pip install --quiet --disable-pip-version-check -r $(REQ42)
-	touch $@
+define line_venv
+$(1)/.installed: $(2)
+	@test -x "$$$$(command -v $(3))" || { echo "make: $(3) is missing: $(1) needs it (set $(4)=/path/to/it)" >&2; exit 1; }
+	rm -rf $(1)
+	$(3) -m venv $(1)
+	$(1)/bin/pip install --quiet --disable-pip-version-check -r $(2)
+	touch $$@
+endef
+$(eval $(call line_venv,$(VENV42),$(REQ42),$(PYTHON311),PYTHON311))
+$(eval $(call line_venv,$(VENV45),$(REQ45),$(PYTHON311),PYTHON311))
+$(eval $(call line_venv,$(VENV50),$(REQ50),$(PYTHON311),PYTHON311))
+$(eval $(call line_venv,$(VENV53),$(REQ53),$(PYTHON313),PYTHON313))
+ifeq ($(filter $(VENV),$(LINE_VENVS)),)
+$(eval $(call line_venv,$(VENV),$(REQ),$(PYTHON),PYTHON))
+endif
 
 venv: $(VENV)/.installed
 
@@ -38,13 +67,16 @@ chromium:
 	  && apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } \
 	  || echo "make: chromium is missing (apt-get install -y chromium as root)" >&2
 
-# The whole suite under both supported Blender lines.
-test: $(VENV)/.installed $(VENV42)/.installed node_modules/.installed chromium
-	$(MAKE) --no-print-directory test-one VENV=$(VENV)
+# The whole suite under every Blender line, newest first; the cross-line tests of each run
+# (tests/helpers/lines.py) compare every line's trees, so all venvs are made first.
+test: $(foreach v,$(LINE_VENVS),$(v)/.installed) node_modules/.installed chromium
+	$(MAKE) --no-print-directory test-one VENV=$(VENV53)
+	$(MAKE) --no-print-directory test-one VENV=$(VENV50)
+	$(MAKE) --no-print-directory test-one VENV=$(VENV45)
 	$(MAKE) --no-print-directory test-one VENV=$(VENV42)
 
 test-one: node_modules/.installed
-	$(VENV)/bin/python -m pytest $(PYTEST_ARGS) tests
+	TREEGEN_LINE_VENVS="$(LINE_VENVS)" $(VENV)/bin/python -m pytest $(PYTEST_ARGS) tests
 
 # The oak (seed 1) in out/demo/; DEMO_ARGS="--preset lab_tree" grows the chapter's own tree.
 DEMO_ARGS ?=

@@ -181,10 +181,11 @@ def test_grow_starts_at_the_root_ends_at_rest_and_only_gets_taller(every_clip):
     assert np.all(np.diff(heights) > 0)
 
 
-# --- the same keys under both Blender lines -----------------------------------------------------
+# --- the same keys under every Blender line ----------------------------------------------------
 
 CLIP_DIGEST = r"""
 import hashlib, bpy
+from tests.helpers.lines import print_digest
 from treegen_addon.core import TreeGrowthProperties, build_tree
 h = hashlib.sha256()
 m = build_tree(TreeGrowthProperties(seed=5, max_iteration_count=16, two_split_chance=30,
@@ -194,18 +195,11 @@ for clip in m.clips:
     for a in ((clip.times, clip.scales, clip.world) if clip.name == "grow"
               else (clip.times, clip.quaternions)):
         h.update(a.tobytes())
-print(h.hexdigest())
+print_digest(h)
 """
 
 
 def test_every_clips_keys_are_identical_under_every_blender_line():
-    import subprocess
-    from pathlib import Path
-    root = Path(__file__).resolve().parents[2]
-    pythons = [root / ".venv" / "bin" / "python", root / ".venv42" / "bin" / "python"]
-    missing = [str(p) for p in pythons if not p.exists()]
-    assert not missing, f"both venvs are needed (make test creates them): {missing}"
-    digests = {subprocess.run([str(p), "-c", CLIP_DIGEST], cwd=root, capture_output=True,
-                              text=True, check=True, timeout=300).stdout.strip()
-               for p in pythons}
-    assert len(digests) == 1 and len(next(iter(digests))) == 64, digests
+    from tests.helpers.lines import digests_under_every_line
+    digests = digests_under_every_line(CLIP_DIGEST)
+    assert len(set(digests.values())) == 1, f"clip keys differ between lines: {digests}"

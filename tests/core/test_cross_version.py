@@ -1,17 +1,17 @@
 """Determinism across Blender versions: the core gives the same arrays, bit for bit, under
-every Blender line of the test matrix (each venv has its own bpy wheel and numpy build).
+every Blender line of the test matrix (each venv has its own bpy wheel, Python and numpy:
+numpy 1.26 up to Blender 5.0, numpy 2 from 5.1 on).
 
-`make test` creates both venvs before running the suite, so both interpreters exist here.
+`make test` creates every line's venv before running the suite (tests/helpers/lines.py).
 """
 
-import pathlib
-import subprocess
+import hashlib
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-PYTHONS = [ROOT / ".venv" / "bin" / "python", ROOT / ".venv42" / "bin" / "python"]
+from tests.helpers.lines import clean_env, digest_under, digests_under_every_line, line_pythons
 
 DIGEST = r"""
 import hashlib, bpy
+from tests.helpers.lines import print_digest
 from treegen_addon.core import TreeGrowthProperties, build_tree
 h = hashlib.sha256()
 for kw in ({}, {"seed": 9, "initial_branch_count": 3, "lod": 2, "max_bones": 20},
@@ -34,15 +34,28 @@ for kw in ({}, {"seed": 9, "initial_branch_count": 3, "lod": 2, "max_bones": 20}
               m.mesh.vertex_bone, m.wind.quaternions] + [l.positions for l in m.lods]
     for a in arrays:
         h.update(a.tobytes())
-print(bpy.app.version_string, h.hexdigest())
+print_digest(h)
 """
 
 
 def test_core_arrays_are_identical_under_every_blender_line():
-    missing = [str(p) for p in PYTHONS if not p.exists()]
-    assert not missing, f"make test creates these venvs first; missing: {missing}"
-    results = [subprocess.run([str(p), "-c", DIGEST], cwd=ROOT, capture_output=True, text=True,
-                              check=True).stdout.split()[-2:] for p in PYTHONS]
-    versions = [r[0] for r in results]
-    assert len(set(versions)) == len(PYTHONS), f"expected different Blender lines: {versions}"
-    assert len({r[1] for r in results}) == 1, f"arrays differ between Blender lines: {results}"
+    digests = digests_under_every_line(DIGEST)
+    assert len(set(digests.values())) == 1, f"arrays differ between Blender lines: {digests}"
+
+
+def test_a_child_of_another_line_gets_a_clean_environment(monkeypatch):
+    """What a bpy parent sets for its own Blender (OCIO: its wheel's colour config) or a
+    developer's shell sets (PYTHONPATH, Blender's resource folders) does not reach another
+    line's child: it sees only the variables lines.KEPT names, as this process has them."""
+    for name in ("OCIO", "BLENDER_SYSTEM_RESOURCES", "BLENDER_USER_RESOURCES", "PYTHONPATH",
+                 "PYTHONHASHSEED", "VIRTUAL_ENV", "TREEGEN_PRESET_DIR"):
+        monkeypatch.setenv(name, "/nowhere")
+    names = r"""
+import hashlib, os
+from tests.helpers.lines import print_digest
+print_digest(hashlib.sha256(repr(sorted(os.environ.items())).encode()))
+"""
+    expected = hashlib.sha256(repr(sorted(clean_env().items())).encode()).hexdigest()
+    assert "OCIO" not in clean_env() and "PATH" in clean_env()
+    for python in line_pythons():
+        assert digest_under(python, names)[1] == expected, python

@@ -196,7 +196,9 @@ def test_cut_out_faces_face_as_the_quads_did(kind):
     assert len(n_cut) == faces * (k - 2)
     np.testing.assert_allclose(np.repeat(n_full[::2], k - 2, axis=0), n_cut, atol=1e-3)
     uv = cut.mesh.corner_uv.reshape(-1, 3, 2)[leaf].astype(np.float64)
-    area = 0.5 * np.abs(np.cross(uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]))
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    # The 2-D cross product spelled out: numpy 2 took np.cross of 2-vectors away.
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     np.testing.assert_allclose(area.reshape(faces, k - 2).sum(axis=1),
                                polygon_area(LEAF_OUTLINES[kind]), rtol=1e-5)
 

@@ -180,6 +180,7 @@ def test_grove_places_and_seeds():
 
 CROSS_VERSION = r"""
 import hashlib, bpy
+from tests.helpers.lines import print_digest
 from tests.helpers.surroundings import box
 from treegen_addon.core import build_tree
 from treegen_addon.core.grove import build_grove
@@ -196,19 +197,14 @@ for m in models:
     for a in (m.nodes.position, m.nodes.direction, m.nodes.right, m.nodes.uid,
               m.bones.matrix, m.mesh.positions, m.wind.quaternions):
         h.update(a.tobytes())
-print(bpy.app.version_string, h.hexdigest())
+print_digest(h)
 """
 
 
 def test_surroundings_are_identical_under_every_blender_line():
-    import pathlib
-    import subprocess
-    root = pathlib.Path(__file__).resolve().parents[2]
-    pythons = [root / ".venv" / "bin" / "python", root / ".venv42" / "bin" / "python"]
-    results = [subprocess.run([str(p), "-c", CROSS_VERSION], cwd=root, capture_output=True,
-                              text=True, check=True).stdout.split()[-2:] for p in pythons]
-    assert len({r[0] for r in results}) == 2, results
-    assert len({r[1] for r in results}) == 1, f"surroundings differ between lines: {results}"
+    from tests.helpers.lines import digests_under_every_line
+    digests = digests_under_every_line(CROSS_VERSION)
+    assert len(set(digests.values())) == 1, f"surroundings differ between lines: {digests}"
 
 
 @pytest.mark.parametrize("seed", SEEDS)
