@@ -209,6 +209,71 @@ def test_gltf_has_every_clip_named_looping_and_posed_as_blender(scene, tmp_path)
             assert np.abs(blender - got[pose_bone.name]).max() < 1e-5, (t, pose_bone.name)
 
 
+def world_deforms(arm_ob) -> np.ndarray:
+    """Per bone (by name): what its pose does to a vertex it skins, in world space (pose
+    times rest inverse). Blender's glTF importer turns bones to its own rest orientation;
+    this does not change with that, so two rigs that move their meshes alike agree on it."""
+    world = np.array(arm_ob.matrix_world)
+    return {pb.name: world @ np.array(pb.matrix) @ np.linalg.inv(
+        world @ np.array(pb.bone.matrix_local)) for pb in arm_ob.pose.bones}
+
+
+def test_gltf_clips_come_back_from_blenders_importer_as_actions_that_pose_alike(scene,
+                                                                              tmp_path):
+    """The .glb of a tree with every clip, opened with Blender's own glTF importer: each
+    clip is an action of its own (on a muted NLA track named after the clip, as the
+    importer lays animations out), and playing it moves every bone as the tree's own clip
+    does, at the clip's keys."""
+    arm_ob = make_tree(scene)
+    path = tmp_path / "clips.glb"
+    with export.captured_output():
+        export.write_gltf(path, "glb", arm_ob)
+    doc, binary = gltf_json.read(path, "glb", binary=True)
+    fps = scene.render.fps / scene.render.fps_base
+    titles = ["Calm", "Breeze", "Storm", "Grow"]
+    expected = {}
+    for index, (name, title) in enumerate(zip(ALL.split(","), titles)):
+        tracks = rotation_tracks(doc, binary, index, path="scale" if name == "grow" else
+                                 "rotation")
+        times = next(iter(tracks.values()))[0]
+        keys = times[np.linspace(0, len(times) - 1, 7).round().astype(int)]  # first to last
+        clip_tracks.set_active_clip(arm_ob, name)
+        first = arm_ob.animation_data.action.frame_range[0]
+        expected[title] = []
+        for t in keys:
+            set_frame(first + t * fps)
+            expected[title].append((t, world_deforms(arm_ob)))
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    with export.captured_output():
+        assert bpy.ops.import_scene.gltf(filepath=str(path)) == {'FINISHED'}
+    (imported,) = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+    adt = imported.animation_data
+    clips = {t.name: t.strips[0].action for t in adt.nla_tracks}
+    assert sorted(clips) == sorted(titles) and len(set(clips.values())) == len(titles)
+    # The actions are named after the clips (4.2's importer adds the object's name: Calm_Tree).
+    assert all(action.name in (title, f"{title}_{imported.name}")
+               for title, action in clips.items())
+    for title in titles:
+        for pb in imported.pose.bones:     # the channels the clip leaves alone at rest
+            pb.rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
+            pb.scale = (1.0, 1.0, 1.0)
+        action = clips[title]
+        adt.action = action
+        if animation.uses_slotted_actions():
+            adt.action_slot = animation.action_slot(action, imported) or action.slots[0]
+        first = action.frame_range[0]
+        moved = 0.0
+        for t, deforms in expected[title]:
+            set_frame(first + t * fps)
+            got = world_deforms(imported)
+            assert set(got) == set(deforms), title
+            worst = max(np.abs(got[b] - deforms[b]).max() for b in deforms)
+            assert worst < 1e-5, (title, t, worst)
+            moved = max(moved, max(np.abs(deforms[b] - np.eye(4)).max() for b in deforms))
+        assert moved > 1e-2, title                      # and the clip does move the tree
+
+
 def test_fbx_has_a_take_per_clip_each_looping(scene, tmp_path):
     arm_ob = make_tree(scene, "calm,storm,grow")
     path = tmp_path / "clips.fbx"
