@@ -56,8 +56,11 @@ venv: $(VENV)/.installed
 
 # The Khronos glTF Validator (npm, pinned by package-lock.json) that the CLI tests and the
 # demo run on every glTF file they write, and three.js for `treegen view` and its test.
+# A node_modules that is a link (a git worktree sharing its main checkout's) is left alone:
+# `npm ci` would empty the folder it points at, under every checkout that uses it.
 node_modules/.installed: package.json package-lock.json
-	npm ci --no-audit --no-fund
+	@if [ -L node_modules ]; then echo "make: node_modules links to $$(readlink node_modules); not reinstalling it there"; \
+	  else echo npm ci --no-audit --no-fund; npm ci --no-audit --no-fund; fi
 	touch $@
 
 # Debian's chromium, which tests/cli/test_viewer.py drives headless: installed when missing
