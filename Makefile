@@ -14,12 +14,13 @@ VENV53 ?= .venv53
 REQ53 ?= requirements/bpy-5.3.txt
 LINE_VENVS = $(VENV42) $(VENV45) $(VENV50) $(VENV53)
 
-# A Python X.Y that runs: the one on the PATH, else pyenv's (whose `pythonX.Y` shim fails
-# unless pyenv selects that version, as on a CI machine whose global Python is another),
-# else the system's. `make PYTHON311=/path/to/python3.11` (or PYTHON313) overrides it.
+# A Python X.Y that runs and can make venvs: the one on the PATH, else pyenv's (whose
+# `pythonX.Y` shim fails unless pyenv selects that version, as on a CI machine whose global
+# Python is another), else the system's. `make PYTHON311=/path/to/python3.11` (or
+# PYTHON313) overrides it. Looked for only when a venv is made.
 find_python = $(shell for p in python$(1) "$${PYENV_ROOT:-$$HOME/.pyenv}"/versions/$(1)*/bin/python$(1) \
   /usr/local/bin/python$(1) /usr/bin/python$(1); do \
-  "$$p" -c 'import sys; sys.exit(sys.version_info[:2] != tuple(map(int, "$(1)".split("."))))' \
+  "$$p" -c 'import sys, venv, ensurepip; sys.exit(sys.version_info[:2] != tuple(map(int, "$(1)".split("."))))' \
   >/dev/null 2>&1 && { command -v "$$p"; exit 0; }; done; echo python$(1))
 PYTHON311 ?= $(call find_python,3.11)
 PYTHON313 ?= $(call find_python,3.13)
@@ -44,12 +45,12 @@ $(1)/.installed: $(2)
 	$(1)/bin/pip install --quiet --disable-pip-version-check -r $(2)
 	touch $$@
 endef
-$(eval $(call line_venv,$(VENV42),$(REQ42),$(PYTHON311),PYTHON311))
-$(eval $(call line_venv,$(VENV45),$(REQ45),$(PYTHON311),PYTHON311))
-$(eval $(call line_venv,$(VENV50),$(REQ50),$(PYTHON311),PYTHON311))
-$(eval $(call line_venv,$(VENV53),$(REQ53),$(PYTHON313),PYTHON313))
+$(eval $(call line_venv,$(VENV42),$(REQ42),$$(PYTHON311),PYTHON311))
+$(eval $(call line_venv,$(VENV45),$(REQ45),$$(PYTHON311),PYTHON311))
+$(eval $(call line_venv,$(VENV50),$(REQ50),$$(PYTHON311),PYTHON311))
+$(eval $(call line_venv,$(VENV53),$(REQ53),$$(PYTHON313),PYTHON313))
 ifeq ($(filter $(VENV),$(LINE_VENVS)),)
-$(eval $(call line_venv,$(VENV),$(REQ),$(PYTHON),PYTHON))
+$(eval $(call line_venv,$(VENV),$(REQ),$$(PYTHON),PYTHON))
 endif
 
 venv: $(VENV)/.installed
