@@ -1,6 +1,19 @@
-"""The options TreeGen asks of Blender's glTF and FBX exporters, filtered by what the
+"""The options TreeGen asks of Blender's glTF, FBX and USD exporters, filtered by what the
 running Blender's operator has (``get_rna_type().properties``): option names differ
-between 4.2 and 5.0, and a name that does not exist would be an error."""
+between the lines, and a name that does not exist would be an error.
+
+What each tested line's operators lack of ours (measured on bpy 4.2.23, 4.5.18, 5.0.1 and
+5.3.1; docs/install.md, "The Blender lines"):
+
+- 4.2: glTF ``export_merge_animation`` and ``export_sampling_interpolation_fallback``
+  (TreeGen's clips do not go through the exporter's animation path: gltf_clip writes
+  them); USD ``convert_scene_units``, ``meters_per_unit``, ``merge_parent_xform``,
+  ``export_points`` and ``export_textures_mode`` (it has ``export_textures`` instead).
+- 4.5: nothing.
+- 5.0 and 5.3: USD ``visible_objects_only`` and ``export_textures`` (``export_textures_mode``
+  'KEEP' replaces the latter; render visibility, evaluation_mode 'RENDER', decides what
+  goes out either way).
+"""
 
 from __future__ import annotations
 
@@ -102,7 +115,7 @@ def fbx_options() -> dict:
     return _supported(bpy.ops.export_scene.fbx, FBX_WANTED)
 
 
-# USD for film, VFX and Omniverse pipelines (Blender's own exporter, 4.2 and 5.0): Z up in
+# USD for film, VFX and Omniverse pipelines (Blender's own exporter, 4.2 to 5.3): Z up in
 # metres as in Blender; the armature as a UsdSkel Skeleton with the meshes bound to it
 # (joint indices and weights), the wind as its SkelAnimation sampled every frame; materials
 # as UsdPreviewSurface reading the textures write_usd puts in textures/ beside the file
