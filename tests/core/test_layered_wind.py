@@ -222,6 +222,7 @@ def test_bad_layered_parameters_are_refused_by_name(field, value):
 
 LAYERED_DIGEST = r"""
 import hashlib, bpy
+from tests.helpers.lines import print_digest
 from treegen_addon.core import TreeGrowthProperties
 from treegen_addon.core.grove import build_grove
 h = hashlib.sha256()
@@ -232,21 +233,14 @@ for m, _ in build_grove(p):
     for clip in m.clips:
         h.update(clip.times.tobytes())
         h.update(clip.quaternions.tobytes())
-print(h.hexdigest())
+print_digest(h)
 """
 
 
 def test_layered_keys_are_identical_under_every_blender_line():
-    import subprocess
-    from pathlib import Path
-    root = Path(__file__).resolve().parents[2]
-    pythons = [root / ".venv" / "bin" / "python", root / ".venv42" / "bin" / "python"]
-    missing = [str(p) for p in pythons if not p.exists()]
-    assert not missing, f"both venvs are needed (make test creates them): {missing}"
-    digests = {subprocess.run([str(p), "-c", LAYERED_DIGEST], cwd=root, capture_output=True,
-                              text=True, check=True, timeout=300).stdout.strip()
-               for p in pythons}
-    assert len(digests) == 1 and len(next(iter(digests))) == 64, digests
+    from tests.helpers.lines import digests_under_every_line
+    digests = digests_under_every_line(LAYERED_DIGEST)
+    assert len(set(digests.values())) == 1, f"layered wind keys differ between lines: {digests}"
 
 
 def test_exact_cos_sin_is_libms_within_a_few_ulps():

@@ -15,7 +15,7 @@ Fewer corners are kept when they cost little: the smallest count whose area is w
 texture, seed 0), counter-clockwise in UV space (U right, V up, 0..1). It is a table
 rather than computed when a tree is built for two reasons: the textures use transcendental
 functions that may differ by an ulp between numpy builds (one pixel could flip and move a
-corner, and the mesh must be bit-identical on both Blender lines), and generating the
+corner, and the mesh must be bit-identical on every Blender line), and generating the
 textures costs 0.1-0.3 s a kind. ``python tools/gen_leaf_outlines.py`` rewrites the table;
 tests/core/test_leaf_outline.py checks it against the textures.
 """
