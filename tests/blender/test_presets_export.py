@@ -39,6 +39,7 @@ for preset_id in json.loads(sys.argv[2]):
     arms = [ob for ob in bpy.data.objects if ob.type == 'ARMATURE']
     result[preset_id]["fbx_bones"] = len(arms[0].data.bones) if len(arms) == 1 else -1
 print("TREEGEN_RESULT " + json.dumps(result))
+export.exit_now(0)   # bpy 4.2 crashes at exit after building a tree, 4.5 can hang there
 '''
 
 

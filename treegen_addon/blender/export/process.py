@@ -23,7 +23,10 @@ def exit_now(code: int) -> None:
 
     The bpy 4.2 module crashes at exit (SIGSEGV, status 139 instead of ours) once any class
     with Python methods was registered: Blender's SpaceType destructors run after Python is
-    finalized and call back into it (bpy_class_free -> PyGILState_Ensure). Python's own
+    finalized and call back into it (bpy_class_free -> PyGILState_Ensure). bpy 4.5 does the
+    same, and after a tree was built it can hang there instead of crashing (measured on
+    4.5.18: a child that built one tree and returned from its script never ended); 5.0 and
+    5.3 exit cleanly. Python's own
     exit handlers have run by the time this is called (or are run here); Blender's session
     temp folder, which a normal exit removes, is removed here."""
     import atexit
