@@ -103,3 +103,15 @@ def test_broadleaf_crowns_show_sky_between_their_clumps_and_the_beech_is_a_shell
     assert np.median(list(open_.values())) >= 0.12, open_
     beech = median_porosity("weeping")
     assert beech <= 0.06 and beech < min(open_.values()), (beech, open_)
+
+
+def test_the_birch_is_white_with_a_black_rough_foot():
+    """The birch bark's image spans the tree (texture_scale_v 1: V from the root up): its
+    foot is black and rougher, the trunk above white."""
+    from treegen_addon.core import textures
+    assert presets.load_preset("birch").texture_scale_v == 1.0
+    surface = textures.bark_surface(128, seed=0, kind="birch")
+    luma = surface.color[..., :3].mean(axis=2)        # rows bottom first: row 0 is V = 0
+    foot, trunk = luma[:6].mean(), luma[40:90].mean()
+    assert trunk > 0.6 and foot < 0.35 * trunk, (foot, trunk)
+    assert surface.roughness[:6].mean() > surface.roughness[40:90].mean() + 0.1

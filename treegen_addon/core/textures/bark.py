@@ -71,7 +71,9 @@ def _bark_furrowed(size: int, seed: int) -> np.ndarray:
 
 def _bark_birch(size: int, seed: int) -> np.ndarray:
     """White birch: cream patches, faint peeling lines round the stem, short dark
-    lenticels running round it, and dark rough patches."""
+    lenticels running round it, dark rough patches, and the black, deeply cracked bark of
+    an old birch's foot (the bottom of V, the trunk's base at texture_scale_v 1; back to it
+    in the last 10 % of V, where the image wraps)."""
     u, v, grid = _pixels(size)
 
     mottle = _fbm(grid, 3, 5, seed + 1, 4)
@@ -92,11 +94,18 @@ def _bark_birch(size: int, seed: int) -> np.ndarray:
     dark = _ramp(patch + 0.25 * (rough - 0.5), 0.69, 0.72)
     rgb = _mix(rgb, BIRCH_DARK * (0.7 + 0.9 * rough)[..., None], 0.92 * dark)
     rgb = _mix(rgb, BIRCH_DARK, 0.9 * lenticel)
+    # The foot: black fissured bark, its top edge ragged (tongues of it reach up the white).
+    ragged = 0.05 * (_fbm(grid, 12, 8, seed + 10, 3) - 0.5)
+    foot = np.maximum(1.0 - _ramp(v + ragged, 0.07, 0.12), _ramp(v, 0.9, 1.0))
+    fissure = _ramp(_fbm(grid, 10, 40, seed + 11, 3), 0.45, 0.6)
+    rgb = _mix(rgb, BIRCH_DARK * (0.6 + 0.8 * fissure)[..., None], foot)
     # Relief: papery and nearly flat, the peeling rims raised a little, the lenticels sunk
     # as short grooves, the dark patches cracked and rough.
     relief = (0.15 * mottle + 0.25 * _ramp(peel, 0.6, 0.75) - 0.6 * lenticel
               + dark * (0.6 * rough - 0.5))
+    relief = relief * (1.0 - foot) + foot * (1.2 * fissure - 0.6)
     roughness = 0.5 + 0.1 * mottle + 0.25 * lenticel + 0.35 * dark
+    roughness = roughness * (1.0 - foot) + foot * 0.95
     return _rgba(rgb, np.ones_like(u)), relief, roughness
 
 
