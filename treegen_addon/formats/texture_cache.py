@@ -22,9 +22,9 @@ import functools
 import hashlib
 import json
 import os
-import tempfile
 from pathlib import Path
 
+from .files import atomic_write
 from .version import treegen_version
 
 FORMAT = 1   # the layout of an entry; a change makes every old entry stale
@@ -86,8 +86,8 @@ def write(folder: os.PathLike | str, key: dict, payload: bytes, values: dict) ->
             "values": values}
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        _replace(base.with_suffix(".bin"), payload)
-        _replace(base.with_suffix(".json"), json.dumps(head, sort_keys=True).encode())
+        atomic_write(base.with_suffix(".bin"), payload)
+        atomic_write(base.with_suffix(".json"), json.dumps(head, sort_keys=True).encode())
     except OSError:
         return False
     return True
@@ -101,20 +101,6 @@ def forget(folder: os.PathLike | str, key: dict) -> None:
             base.with_suffix(suffix).unlink()
         except OSError:
             pass
-
-
-def _replace(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def default_folder() -> Path:
