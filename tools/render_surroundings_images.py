@@ -33,7 +33,6 @@ sys.path.insert(0, str(ROOT))
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
-from mathutils import Vector  # noqa: E402
 
 import treegen_addon  # noqa: E402
 from tools import render_docs_images as docs  # noqa: E402

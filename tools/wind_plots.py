@@ -18,7 +18,6 @@ the share of the tip's energy in each.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
