@@ -54,8 +54,7 @@ def quiet():
 
 
 def exit_process(rc: int):
-    """Leave with status ``rc``: the bpy 4.2 module crashes at exit (process.py), so there
-    the process ends at once."""
-    if bpy.app.version < (4, 3, 0):
-        export.exit_now(rc)
-    sys.exit(rc)
+    """Leave with status ``rc`` at once: the bpy 4.2 and 4.5 modules crash (or hang) at exit
+    once classes were registered (blender/export/process.py); 5.0 and later would exit
+    cleanly either way."""
+    export.exit_now(rc)
