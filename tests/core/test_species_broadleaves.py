@@ -28,8 +28,8 @@ RANGES = {
     "aspen": {"wh": (0.4, 0.75), "crown_base": (0.3, 0.6), "drooping_share": (0.0, 0.5)},
     # Lombardy poplar: a column leafy from near the ground
     "poplar": {"wh": (0.15, 0.25), "crown_base": (0.0, 0.15)},
-    # weeping beech: a tent wider than tall, to the ground
-    "weeping": {"wh": (1.0, 1.5), "crown_base": (0.0, 0.1)},
+    # weeping beech: a tent wider than tall, its foliage hanging in curtains to the ground
+    "weeping": {"wh": (1.0, 1.5), "crown_base": (0.0, 0.1), "hanging_share": (0.55, 1.0)},
     # bush (est.): a low dense dome, foliage to the ground, 0.5-2.5 m
     "bush": {"wh": (1.0, 1.6), "crown_base": (0.0, 0.1), "height": (0.5, 2.5)},
     # shrub (est.): an upright vase, 1.5-5 m
@@ -38,7 +38,7 @@ RANGES = {
     "palm": {"crown_base": (0.7, 0.9)},
 }
 # Trunks that vanish into their limbs (no leader to the top) and trunks that lead to it.
-NO_LEADER = ("oak", "maple", "cherry_blossom", "broadleaf")
+NO_LEADER = ("oak", "maple", "cherry_blossom", "broadleaf", "weeping")
 LEADER = ("birch", "aspen", "poplar")
 
 _measured: dict = {}
