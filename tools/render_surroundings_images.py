@@ -120,12 +120,7 @@ def render_wall(out, tmp, samples):
         return [arm]
 
     def walled():
-        scene = bpy.context.scene
-        coll = bpy.data.collections.new("Obstacles")
-        scene.collection.children.link(coll)
-        wall = _mesh_object(scene, "Wall", tris)
-        coll.objects.link(wall)
-        scene.treegen_obstacles = coll
+        wall = _obstacle_scene(tris)
         arm, model = build.create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))
         _raise_bounces([(arm, model)])
         return [arm, wall]

@@ -29,17 +29,16 @@ def _demo(*args, out):
                           text=True, timeout=cli.TIMEOUT)
 
 
-def test_the_demo_grows_the_oak_and_says_how_to_grow_the_chapters_tree():
-    """The demo's default is a tree that shows the product (the oak, seed 1), not the
-    chapter's sapling; it is the chapter's lab tree when asked for."""
-    assert (demo.DEMO_PRESET, demo.DEMO_SEED) == ("oak", 1)
+def test_the_chapters_tree_the_demo_points_to_is_the_chapters_defaults():
     assert presets.load_preset(demo.CHAPTER_PRESET) == TreeGrowthProperties()
 
 
 def test_the_demo_writes_the_tree_its_picture_and_names_what_it_grew(tmp_path):
-    proc = _demo("--preset", "lab_tree", "--seed", "2", out=tmp_path)
+    """Without options the demo grows a tree that shows the product (the oak, seed 1), not
+    the chapter's sapling, and says how to grow that one."""
+    proc = _demo(out=tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert "preset lab_tree, seed 2" in proc.stdout
+    assert "preset oak, seed 1" in proc.stdout
     assert '--preset lab_tree' in proc.stdout               # how to grow the chapter's tree
     assert "glTF validator: 0 errors" in proc.stdout
     for name in ("tree.glb", "tree.blend", "preview.png"):

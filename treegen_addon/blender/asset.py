@@ -26,7 +26,7 @@ import numpy as np
 
 from . import render_settings
 from .build import tree_parts
-from .preview import evaluated_points, frame_tree, studio_scene
+from .preview import evaluated_points, frame_tree, read_square_png, studio_scene
 
 PREVIEW_SIZE = 128            # Blender's own preview size (the Asset Browser's thumbnails)
 PREVIEW_SAMPLES = 8
@@ -123,18 +123,13 @@ def render_preview(coll, arm_ob, size: int = PREVIEW_SIZE,
         frame_tree(scene, points, (size, size), azimuth_deg=PREVIEW_AZIMUTH)
         scene.render.filepath = path
         bpy.ops.render.render(write_still=True, scene=scene.name)
-        image = bpy.data.images.load(path)
-        try:
-            pixels = np.empty(size * size * 4, np.float32)
-            image.pixels.foreach_get(pixels)
-        finally:
-            bpy.data.images.remove(image)
+        pixels = read_square_png(path, size)
     finally:
         _remove_new_data(before)
         if os.path.exists(path):
             os.remove(path)
         os.rmdir(folder)
-    return pixels.reshape(size, size, 4)
+    return pixels
 
 
 def set_preview(block, pixels: np.ndarray) -> None:

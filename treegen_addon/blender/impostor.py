@@ -23,6 +23,7 @@ from mathutils import Matrix, Vector
 
 from ..core.geometry import impostor
 from . import materials
+from .preview import read_square_png
 
 SAMPLES = 8
 # A white world this bright shows an unshaded leaf at about its albedo (it sees half the sky).
@@ -61,7 +62,7 @@ def render_views(arm_ob, mesh_ob, views: list, resolution: int) -> list[np.ndarr
             path = os.path.join(folder, f"view_{k}.png")
             scene.render.filepath = path
             bpy.ops.render.render(write_still=True, scene=scene.name)
-            out.append(_read_png(path, resolution))
+            out.append(read_square_png(path, resolution))
     finally:
         arm_ob.data.pose_position = pose
         bpy.data.objects.remove(cam)
@@ -102,16 +103,6 @@ def _setup(scene, world, resolution: int) -> None:
     background.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     background.inputs["Strength"].default_value = WORLD_STRENGTH
     scene.world = world
-
-
-def _read_png(path: str, resolution: int) -> np.ndarray:
-    image = bpy.data.images.load(path)
-    try:
-        pixels = np.empty(resolution * resolution * 4, np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(resolution, resolution, 4)
 
 
 def atlas_pixels(renders: list, resolution: int) -> np.ndarray:

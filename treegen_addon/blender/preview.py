@@ -39,6 +39,18 @@ def evaluated_points(mesh_objects) -> np.ndarray:
     return np.concatenate(chunks)
 
 
+def read_square_png(path: str, size: int) -> np.ndarray:
+    """The (size, size, 4) float pixels of a square render written to ``path`` (rows bottom
+    first, as Blender keeps them); the image is loaded and removed again."""
+    image = bpy.data.images.load(path)
+    try:
+        pixels = np.empty(size * size * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return pixels.reshape(size, size, 4)
+
+
 def denoiser_available() -> bool:
     """OpenImageDenoise when this Cycles build has it (the PyPI wheels do); else no denoise."""
     try:

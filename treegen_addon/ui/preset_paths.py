@@ -28,8 +28,8 @@ _listing = {"stamp": None, "infos": []}
 def _folder_stamp(folder: str):
     try:
         with os.scandir(folder) as entries:
-            files = sorted((e.name, e.stat().st_mtime_ns, e.stat().st_size) for e in entries
-                           if e.name.endswith(presets.SUFFIX))
+            stats = [(e.name, e.stat()) for e in entries if e.name.endswith(presets.SUFFIX)]
+        files = sorted((name, st.st_mtime_ns, st.st_size) for name, st in stats)
     except OSError:
         files = None
     return folder, files
