@@ -1,6 +1,6 @@
 """One tree -> a USD file (``usd`` crate, ``usda`` text, ``usdc`` crate) through Blender's
-own exporter, with the options of options.USD_WANTED; writers.py commits it under its final
-name like every format."""
+own exporter, with the options of options.USD_WANTED, and the tree's other clips added by
+usd_clips.py; writers.py commits it under its final name like every format."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import bpy
 
 from ...formats import files
 from .. import collision
+from . import usd_clips
 from .options import usd_options
 from .scene import wind_action
 
@@ -61,9 +62,18 @@ def _closing_frame_included(arm_ob):
 def write_usd(path: Path, fmt: str, arm_ob) -> None:
     """The tree through Blender's USD exporter (options.USD_WANTED): the wind, axis-angle
     in Blender, goes out as the exporter samples it, a SkelAnimation key every frame; the
-    collision capsules stay out (USD has no Unreal naming convention to give them)."""
+    collision capsules stay out (USD has no Unreal naming convention to give them). A tree
+    with several clips gets the others as SkelAnimations of their own, bound through the
+    variant set ``clip`` (usd_clips.py); a tree with one clip is the exporter's file as
+    it is. Where that cannot be done (bpy 4.2 has no pxr module) this fails before
+    anything is written, rather than leave the clips out."""
+    trees = usd_clips.trees_with_clips()
+    if trees:
+        usd_clips.usd_module()          # raises, saying why, where Blender has none
     with (_closing_frame_included(arm_ob), _usd_textures(path.parent),
           collision.out_of_the_scene(arm_ob)):
         result = bpy.ops.wm.usd_export(filepath=str(path), **usd_options())
     if 'FINISHED' not in result:
         raise RuntimeError(f"USD exporter returned {sorted(result)}")
+    if trees:
+        usd_clips.add_clips(path, trees)
