@@ -214,3 +214,204 @@ def test_the_same_tree_gives_the_same_usd_content_and_textures(usd_files, tmp_pa
         assert len(first) > 20 and again == first, name
     for texture in (usd_files / "textures").iterdir():
         assert (tmp_path / "textures" / texture.name).read_bytes() == texture.read_bytes()
+
+
+# --- Several clips (issue 33): one SkelAnimation per clip, the default bound -------------------
+
+CLIPS = "calm,storm,grow"
+# Short loops keep the files small; Storm's 57 key intervals over 18 frames put keys 19 and
+# 38 on whole frames (6, 12), where the file's samples are exactly Blender's keys.
+CLIP_TREE = ["--seed", SEED, *SMALL, "--set", f"animation_clips={CLIPS}",
+             "--set", "calm_period=1.5", "--set", "storm_period=0.25",
+             "--set", "grow_duration=1"]
+CLIP_PARAMS = {"seed": SEED, "wind_period": 2.0, "animation_clips": CLIPS, "calm_period": 1.5,
+               "storm_period": 0.25, "grow_duration": 1.0}
+
+
+def bpy_line() -> tuple:
+    from importlib.metadata import version
+    return tuple(int(p) for p in version("bpy").split(".")[:2])
+
+
+# bpy 4.2 ships no pxr module, which the clips are written with (usd_clips.py).
+WRITES_CLIPS = bpy_line() >= (4, 5)
+
+READ_CLIPS = r'''
+    import json, sys
+    import numpy as np
+    from pxr import Usd, UsdSkel
+    stage = Usd.Stage.Open(sys.argv[1])
+    skels = [p for p in stage.Traverse() if p.IsA(UsdSkel.Skeleton)]
+    anims = [p for p in stage.Traverse() if p.IsA(UsdSkel.Animation)]
+    (skel_prim,) = skels
+    skel = UsdSkel.Skeleton(skel_prim)
+    def bound():
+        return [str(t) for t in
+                UsdSkel.BindingAPI(skel_prim).GetAnimationSourceRel().GetTargets()]
+    root = stage.GetDefaultPrim()
+    out = {"skeleton": str(skel_prim.GetPath()), "joints": list(skel.GetJointsAttr().Get()),
+           "bind": np.array(skel.GetBindTransformsAttr().Get()).tolist(),
+           "bound": bound(), "variant_sets": list(root.GetVariantSets().GetNames()),
+           "anims": {}}
+    for prim in anims:
+        anim = UsdSkel.Animation(prim)
+        entry = {"path": str(prim.GetPath()), "joints": list(anim.GetJointsAttr().Get())}
+        for name, attr in (("rotations", anim.GetRotationsAttr()),
+                           ("scales", anim.GetScalesAttr()),
+                           ("translations", anim.GetTranslationsAttr())):
+            times = attr.GetTimeSamples()
+            entry[name + "_times"] = times
+            at = times or [Usd.TimeCode.Default()]
+            entry[name] = {str(float(t) if times else "default"):
+                           np.array(attr.Get(t), np.float64).tolist() for t in at}
+        out["anims"][prim.GetName()] = entry
+    if out["variant_sets"]:
+        clip = root.GetVariantSet("clip")
+        out["selection"] = clip.GetVariantSelection()
+        out["variants"] = {}
+        for name in clip.GetVariantNames():
+            clip.SetVariantSelection(name)
+            out["variants"][name] = bound()
+    print("TREEGEN_RESULT " + json.dumps(out), flush=True)
+'''
+
+
+def read_clips(path) -> dict:
+    import subprocess
+    import sys
+    import textwrap
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(READ_CLIPS), str(path)],
+                          capture_output=True, text=True, timeout=120, env=env())
+    return child_result(proc)
+
+
+@pytest.fixture(scope="module")
+def clip_files(tmp_path_factory):
+    out = tmp_path_factory.mktemp("usd_clips")
+    proc = treegen("generate", *CLIP_TREE, "--format", "usda,usdc", "--out", out)
+    return out, proc
+
+
+@pytest.fixture(scope="module")
+def clip_model():
+    from treegen_addon.core import build_tree
+    return build_tree(TreeGrowthProperties.from_dict(CLIP_PARAMS))
+
+
+def _quat_matrix(xyzw) -> np.ndarray:
+    x, y, z, w = np.asarray(xyzw, np.float64) / np.linalg.norm(xyzw)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _rest_relative(facts, joint: int) -> np.ndarray:
+    """A joint's rest rotation relative to its parent's, from the skeleton's bind
+    transforms (armature space, USD's row-vector layout: transposed to column vectors)."""
+    joints = facts["joints"]
+    bind = np.transpose(np.array(facts["bind"]), (0, 2, 1))
+    path = joints[joint]
+    if "/" not in path:
+        return bind[joint][:3, :3]
+    parent = joints.index(path.rsplit("/", 1)[0])
+    return (np.linalg.inv(bind[parent]) @ bind[joint])[:3, :3]
+
+
+@pytest.mark.skipif(not WRITES_CLIPS, reason="bpy 4.2 has no pxr: see the 4.2 test below")
+@pytest.mark.parametrize("fmt", ["usda", "usdc"])
+def test_every_clip_is_a_skel_animation_and_the_default_one_is_bound(clip_files, clip_model,
+                                                                    fmt):
+    out, proc = clip_files
+    assert proc.returncode == 0, proc.stderr
+    facts = read_clips(out / f"default_{SEED}.{fmt}")
+    titles = [c.name.capitalize() for c in clip_model.clips]
+    assert list(facts["anims"]) == titles                  # one prim per clip, in order
+    skel = facts["skeleton"]
+    assert all(a["path"] == f"{skel}/{name}" for name, a in facts["anims"].items())
+    # the default (first) clip is bound; the variant set "clip" switches to each other one
+    assert facts["bound"] == [f"{skel}/{titles[0]}"]
+    assert facts["variant_sets"] == ["clip"] and facts["selection"] == titles[0]
+    assert facts["variants"] == {t: [f"{skel}/{t}"] for t in titles}
+    fps = 24.0
+    for clip in clip_model.clips:
+        anim = facts["anims"][clip.name.capitalize()]
+        assert anim["joints"] == facts["joints"], clip.name
+        # a sample a frame over the clip's own loop (Grow moves its scales only)
+        moving = "scales" if clip.name == "grow" else "rotations"
+        last = int(round(clip.times[-1] * fps))
+        assert anim[moving + "_times"] == [float(f) for f in range(last + 1)], clip.name
+        if clip.name != "grow":      # each wind loop closes: its last sample is its first
+            first, end = (np.array(anim["rotations"][str(float(f))]) for f in (0, last))
+            assert np.abs(first - end).max() < 1e-6, clip.name
+
+
+@pytest.mark.skipif(not WRITES_CLIPS, reason="bpy 4.2 has no pxr: see the 4.2 test below")
+def test_a_non_default_clip_holds_its_keys(clip_files, clip_model):
+    """Storm (not the default) at a key that falls on a frame: each joint's rotation is
+    its rest relative to its parent times the core's key; and it is not Calm's pose."""
+    out, proc = clip_files
+    assert proc.returncode == 0, proc.stderr
+    facts = read_clips(out / f"default_{SEED}.usdc")
+    storm = next(c for c in clip_model.clips if c.name == "storm")
+    frames = storm.times * 24.0
+    (key,) = [k for k in range(1, len(frames) - 1) if abs(frames[k] - 12.0) < 1e-9]
+    names = list(clip_model.bones.names)
+    angles = 2 * np.arccos(np.clip(np.abs(storm.quaternions[:, key, 0]), 0, 1))
+    bone = int(np.argmax(angles))                           # the bone turned the most there
+    assert angles[bone] > np.radians(2)
+    joint = [p.rsplit("/", 1)[-1] for p in facts["joints"]].index(names[bone])
+    w, x, y, z = storm.quaternions[bone, key]
+    expected = _rest_relative(facts, joint) @ _quat_matrix([x, y, z, w])
+    got = _quat_matrix(facts["anims"]["Storm"]["rotations"]["12.0"][joint])
+    assert np.abs(got - expected).max() < 1e-5
+    calm = _quat_matrix(facts["anims"]["Calm"]["rotations"]["12.0"][joint])
+    assert np.abs(calm - expected).max() > 1e-3
+    # Grow, at a key: its scales are the core's (half floats, as Blender writes them)
+    grow = next(c for c in clip_model.clips if c.name == "grow")
+    for k in (0, len(grow.times) // 2, len(grow.times) - 1):
+        scales = np.array(facts["anims"]["Grow"]["scales"][str(float(grow.times[k] * 24))])
+        want = grow.scales[[names.index(p.rsplit("/", 1)[-1]) for p in facts["joints"]], k]
+        assert np.allclose(scales, want[:, None], rtol=2e-3, atol=1e-7), k
+
+
+@pytest.mark.skipif(not WRITES_CLIPS, reason="bpy 4.2 has no pxr: see the 4.2 test below")
+def test_a_clip_written_by_treegen_poses_the_tree_as_blenders_exporter_does(clip_files,
+                                                                           tmp_path):
+    """The same tree with Storm first: Blender's exporter samples Storm itself; TreeGen's
+    Storm of the calm-first file is that, within float32 noise. And the same tree gives
+    the same stage again."""
+    out, proc = clip_files
+    assert proc.returncode == 0, proc.stderr
+    swapped = [a if a != f"animation_clips={CLIPS}" else "animation_clips=storm,calm"
+               for a in map(str, CLIP_TREE)]
+    proc = treegen("generate", *swapped, "--format", "usdc", "--out", tmp_path / "swapped")
+    assert proc.returncode == 0, proc.stderr
+    proc = treegen("generate", *CLIP_TREE, "--format", "usdc", "--out", tmp_path / "again")
+    assert proc.returncode == 0, proc.stderr
+    ours = read_clips(out / f"default_{SEED}.usdc")["anims"]
+    blenders = read_clips(tmp_path / "swapped" / f"default_{SEED}.usdc")["anims"]
+    for clip in ("Storm", "Calm"):
+        assert ours[clip]["rotations_times"] == blenders[clip]["rotations_times"]
+        for part in ("rotations", "translations"):
+            assert ours[clip][part].keys() == blenders[clip][part].keys(), (clip, part)
+            for t, value in ours[clip][part].items():
+                diff = np.abs(np.array(value) - np.array(blenders[clip][part][t])).max()
+                assert diff < 2e-6, (clip, part, t)
+    name = f"default_{SEED}.usdc"
+    assert usd_content(tmp_path / "again" / name) == usd_content(out / name)
+
+
+def test_a_single_clip_file_is_the_exporters_own(usd_files):
+    """One clip: the one SkelAnimation Blender writes, bound in place, no variant set."""
+    facts = read_clips(usd_files / f"default_{SEED}.usdc")
+    (name,) = facts["anims"]
+    assert facts["bound"] == [f"{facts['skeleton']}/{name}"]
+    assert name in ("Tree_Wind", "Anim") and facts["variant_sets"] == []
+
+
+@pytest.mark.skipif(WRITES_CLIPS, reason="this line writes every clip (tests above)")
+def test_without_pxr_several_clips_fail_clearly_and_write_nothing(clip_files):
+    out, proc = clip_files
+    assert proc.returncode != 0
+    assert "no USD Python module (pxr)" in proc.stderr and "animation_clips" in proc.stderr
+    assert [p.name for p in out.rglob("*") if p.is_file()] == []
