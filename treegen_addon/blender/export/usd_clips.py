@@ -106,7 +106,7 @@ def usd_module():
         sys.path.insert(0, site)
         try:
             import pxr
-            from pxr import Sdf, Usd, UsdSkel, Vt  # noqa: F401  (loaded while on the path)
+            from pxr import Sdf, Tf, Usd, UsdSkel, Vt  # noqa: F401  (loaded while on the path)
         finally:
             sys.path.remove(site)
         loaded = pxr
