@@ -411,7 +411,9 @@ def test_a_single_clip_file_is_the_exporters_own(usd_files):
 
 @pytest.mark.skipif(WRITES_CLIPS, reason="this line writes every clip (tests above)")
 def test_without_pxr_several_clips_fail_clearly_and_write_nothing(clip_files):
+    """Refused as a usage error (exit status 2) while the run is planned, before any tree of
+    the batch is built."""
     out, proc = clip_files
-    assert proc.returncode != 0
+    assert proc.returncode == 2
     assert "no USD Python module (pxr)" in proc.stderr and "animation_clips" in proc.stderr
     assert [p.name for p in out.rglob("*") if p.is_file()] == []

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..formats import asset_catalogs, presets, records
 from ..formats.tree_task import ASSET_OUTPUT, LEVEL_FORMATS, level_file_name
+from ..core.clip_list import parse_clip_list
 from ..core.params import ParameterError, TreeGrowthProperties, field_infos, field_kind
 from .common import (DEFAULT_FORMATS, DEFAULT_PRESET_LABEL, FIELD_OPTIONS, FORMATS,
                      IMAGE_SUFFIX, MAX_PARAMS_BYTES, MAX_TREES, NAME_FIELDS, SWITCH_OPTIONS,
@@ -277,6 +278,7 @@ def make_plan(args) -> Plan:
     formats = parse_formats(args.formats)
     lod_files = getattr(args, "lod_files", "one")
     check_lod_files(lod_files, params, formats)
+    check_usd_clips(params, formats)
     out = Path(args.out).expanduser()
     check_out_dir(out)
     library = getattr(args, "asset_library", None)
@@ -367,6 +369,21 @@ def check_lod_files(lod_files: str, params: TreeGrowthProperties, formats: list)
     if is_grove(params) and params.grove_files == "per_tree":
         raise UsageError("--lod-files per-level cannot be combined with grove_files "
                          "per_tree; write the grove as one file (grove_files=one)")
+
+
+def check_usd_clips(params: TreeGrowthProperties, formats: list) -> None:
+    """A USD file holds several clips only where Blender bundles its USD module (4.5 and
+    later, blender/export/usd_clips.py): on other lines that is refused here, before any
+    tree is built, rather than after the first tree of a batch."""
+    usd = [fmt for fmt in formats if fmt.startswith("usd")]
+    if not usd or len(parse_clip_list(params.animation_clips)) < 2:
+        return
+    from ..blender.export import usd_clips
+    try:
+        usd_clips.usd_module()
+    except usd_clips.UsdClipsUnsupported as err:
+        raise UsageError(f"--format {usd[0]} with animation_clips={params.animation_clips}: "
+                         f"{err}") from None
 
 
 def level_paths(out: Path, name: str, formats: list, params: TreeGrowthProperties) -> dict:
