@@ -1,9 +1,12 @@
 """Light as vigour (issue 32): with light and light_vigour on, the light each bud receives is
 allocated through the tree (Borchert-Honda, core/growth/vigour.py) and sets how its shoot
-grows, so a tree grows toward the open side and a grove grows tall and narrow; and
+grows, so a tree grows toward the open side, a grove grows tall and narrow, and a tree
+under a taller neighbour leans away from it (the diffuse sky, core/growth/light.py); and
 shading sheds the fronds of a bare trunk (core/growth/surroundings.py)."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -11,7 +14,10 @@ import pytest
 from tests.helpers.surroundings import box
 from treegen_addon.core import BEGIN, FROND, SEGMENT, TreeGrowthProperties, build_tree
 from treegen_addon.core.grove import build_grove
+from treegen_addon.core.growth.light import SKY_DIRECTIONS, SKY_WEIGHTS, ShadeGrid
+from treegen_addon.core.growth.surroundings import Placed, settle
 from treegen_addon.core.growth.vigour import Vigour
+from treegen_addon.core.growth.virtual_tree import grow
 from treegen_addon.formats.presets import load_preset
 
 SEEDS = (1, 2, 3)
@@ -85,6 +91,84 @@ def test_vigour_is_deterministic():
     a, b = build_tree(p, obstacles=WALLS[1]), build_tree(p, obstacles=WALLS[1])
     for x, y in ((a.nodes.position, b.nodes.position), (a.nodes.dimensions, b.nodes.dimensions),
                  (a.mesh.positions, b.mesh.positions)):
+        assert x.tobytes() == y.tobytes()
+
+
+# --- under a taller neighbour ----------------------------------------------------------------
+
+# The neighbour: an oak grown 1.6 times as large (root_dimensions: its segments and radii),
+# from another seed, its trunk 6 m from the oak's (inside the oak's crown radius), once on
+# +X and once on -X; grown together with the oak in one stand (core.growth.surroundings).
+NEIGHBOUR_SCALE, NEIGHBOUR_DISTANCE = 1.6, 6.0
+
+
+def _grown(p):
+    p.validate()
+    used = dataclasses.replace(p.single_precision(), seed=p.seed)
+    return Placed(used, grow(used, used.seed)[0])
+
+
+def _crown_centre(p, neighbour_side=None) -> float:
+    """The oak's crown centre (the mean X of its leaves) as a share of its crown width (the
+    leaves' extent in X), grown alone or beside the taller neighbour on ``neighbour_side``."""
+    stand = [_grown(p)]
+    if neighbour_side is not None:
+        big = _grown(p.replace(seed=p.seed + 100, root_dimensions=tuple(
+            NEIGHBOUR_SCALE * v for v in p.root_dimensions)))
+        stand.append(Placed(big.params, big.nodes, (neighbour_side * NEIGHBOUR_DISTANCE, 0, 0)))
+    nodes = settle(stand)[0][0][0]
+    x = nodes.position[nodes.type == FROND, 0]
+    return float(x.mean() / np.ptp(x))
+
+
+def _leans(**changes) -> list[tuple[float, float, list]]:
+    """Per seed: (the crown's lean toward the open side with the neighbour, averaged over
+    the neighbour on either side, which takes out the oak's own lean; the crown centre
+    alone; the lean toward the open side against the oak alone, per side)."""
+    out = []
+    for seed in SEEDS:
+        p = _oak(seed=seed, light_vigour=True, **changes)
+        alone = _crown_centre(p)
+        beside = {side: _crown_centre(p, side) for side in (+1, -1)}
+        away = [-side * (c - alone) for side, c in beside.items()]
+        out.append((sum(-side * c for side, c in beside.items()) / 2.0, alone, away))
+    return out
+
+
+def test_under_a_taller_neighbour_the_crown_leans_away_from_it():
+    leans = _leans()
+    for lean, alone, away in leans:
+        assert lean >= 0.10                  # issue 32: by at least 10 % of the crown width
+        assert abs(alone) < lean             # without the neighbour the offset is smaller
+        assert min(away) > 0.0               # and the neighbour never draws the crown in
+    # The diffuse sky does it: with the light from straight above alone the lean is less.
+    above = _leans(light_diffuse=0.0, light_diffuse_tropism=0.0)
+    assert np.mean([x[0] for x in leans]) > np.mean([x[0] for x in above]) + 0.05
+
+
+def test_the_diffuse_sky_is_hidden_by_what_stands_beside_a_bud():
+    assert SKY_WEIGHTS.sum() == pytest.approx(1.0)
+    assert (SKY_DIRECTIONS[:, 2] > 0.0).all()                   # the sky is above
+    grid = ShadeGrid((-5.0, -5.0, 0.0), (5.0, 5.0, 10.0), 0.5, 8, 0.01, 1.4)
+    grid.enable_sky(1.0, 12.0)
+    bud = np.array([[0.0, 0.0, 2.0]])
+    light, push = grid.sky(bud)
+    assert light[0] == pytest.approx(1.0) and not push.any()    # open sky: no turn
+    # A screen of leaves 3 m away on +X, up to 10 m: it hides the low sky on that side.
+    y, z = np.meshgrid(np.arange(-4.0, 4.01, 0.5), np.arange(0.25, 10.0, 0.5))
+    grid.cast(np.stack([np.full(y.size, 3.1), y.ravel(), z.ravel()], axis=1))
+    light, push = grid.sky(bud)
+    assert 0.5 < light[0] < 0.9
+    assert push[0, 0] < -0.1 and abs(push[0, 1]) < 1e-9 and push[0, 2] == 0.0   # turn to -X
+
+
+def test_the_diffuse_sky_changes_nothing_without_light_vigour():
+    p = _oak(seed=1)
+    plain = build_tree(p, obstacles=WALLS[1])
+    other = build_tree(p.replace(light_diffuse=0.3, light_diffuse_opacity=0.2,
+                                 light_diffuse_tropism=9.0), obstacles=WALLS[1])
+    for x, y in ((plain.nodes.position, other.nodes.position),
+                 (plain.mesh.positions, other.mesh.positions)):
         assert x.tobytes() == y.tobytes()
 
 

@@ -193,6 +193,8 @@ models += [m for m, _ in build_grove(load_preset("spruce").replace(
     seed=2, light=True, grove_columns=2, grove_rows=2, grove_jitter=0.7))]
 models.append(build_tree(load_preset("oak").replace(seed=2, light=True, light_vigour=True),
                          obstacles=box((1.0, -15, -1), (1.6, 15, 25))))
+models += [m for m, _ in build_grove(load_preset("oak").replace(
+    seed=1, light=True, light_vigour=True, grove_positions="0,0; 5,1"))]
 for m in models:
     for a in (m.nodes.position, m.nodes.direction, m.nodes.right, m.nodes.uid,
               m.bones.matrix, m.mesh.positions, m.wind.quaternions):

@@ -15,6 +15,17 @@ C = 1 (exposures are fractions of full light), and the perception cone is
 light_perception_angle wide and reaches light_perception_distance. Obstacles are voxelized
 into the same grid (``solid``) and shade like buds.
 
+The pyramid takes light from straight above only, so a taller neighbour beside a tree
+shades its near side hardly more than its far side. With light as vigour the grid can also
+hold the *diffuse sky* (``enable_sky``): every node adds its cover to its cell's ``density``,
+and a bud's sky light is the standard overcast sky (CIE: a patch at zenith angle theta is
+(1 + 2 cos theta) / 3 as bright as the zenith) seen through it, in SKY_DIRECTIONS (the
+zenith and two rings of eight, weighted by the sky's brightness times each band's solid
+angle): along each direction the ray's cells are read every cell length out to a reach,
+their covers times an opacity summed, and the direction passes max(1 - sum, 0) of its
+light (an obstacle's cell passes none). Sums run in a fixed order over plain products, so
+this too is the same on every numpy build.
+
 The grid covers what can grow (the trees' reach) and never holds more than MAX_CELLS
 cells: a finer cell size than that allows is coarsened, and the cell size used is reported.
 Only IEEE-exact numpy operations (+ - * / sqrt, comparisons, gathers and np.add.at, which
@@ -44,6 +55,34 @@ def _unit_directions() -> np.ndarray:
 NEIGHBOUR_DIRECTIONS = _unit_directions()
 
 
+def _sky_directions() -> tuple[np.ndarray, np.ndarray]:
+    """The diffuse sky's sample directions (unit vectors, up = +Z) and their weights
+    (summing to 1): the hemisphere cut into bands 0-30, 30-60 and 60-90 degrees from the
+    zenith, one direction for the cap and eight (every 45 degrees, the first toward +X) in
+    the middle of each ring. A band's weight is the overcast sky's light from it, the
+    integral of (1 + 2 cos theta) sin theta, which is (c1 - c2) + (c1^2 - c2^2) with c the
+    cosines of its edges; the bud is taken as a small sphere (no cosine of incidence), as
+    a bud senses light from every side. The cap weighs 0.19, each ring 0.43 and 0.38: the
+    low sky, which a neighbour hides, carries over a third of the light."""
+    dirs, weights = [], []
+    for lo, hi, count in ((0.0, 30.0, 1), (30.0, 60.0, 8), (60.0, 90.0, 8)):
+        c1, c2 = math.cos(math.radians(lo)), math.cos(math.radians(hi))
+        band = (c1 - c2) + (c1 * c1 - c2 * c2)
+        theta = 0.0 if count == 1 else math.radians((lo + hi) / 2.0)
+        for k in range(count):
+            phi = 2.0 * math.pi * k / count
+            dirs.append((math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi),
+                         math.cos(theta)))
+            weights.append(band / count)
+    total = 0.0
+    for w in weights:
+        total += w
+    return np.array(dirs, dtype=np.float64), np.array(weights, dtype=np.float64) / total
+
+
+SKY_DIRECTIONS, SKY_WEIGHTS = _sky_directions()
+
+
 class ShadeGrid:
     """Shadow values and obstacle flags on a box of cubic cells.
 
@@ -65,6 +104,7 @@ class ShadeGrid:
         self.strides = np.array([1, nx, nx * ny], dtype=np.int64)
         self.shade = np.zeros(nx * ny * nz, dtype=np.float64)
         self.solid = np.zeros(nx * ny * nz, dtype=bool)
+        self.density = None          # the covers per cell, for the diffuse sky (enable_sky)
         self._stamp = self._pyramid(self.depth, self.strength, float(falloff))
 
     @staticmethod
@@ -95,7 +135,34 @@ class ShadeGrid:
 
     @property
     def nbytes(self) -> int:
-        return int(self.shade.nbytes + self.solid.nbytes)
+        extra = 0 if self.density is None else self.density.nbytes
+        return int(self.shade.nbytes + self.solid.nbytes + extra)
+
+    def enable_sky(self, opacity: float, reach: float) -> None:
+        """Keep the covers per cell from now on, so sky() can read the diffuse sky through
+        them: a cover of 1 in a cell a ray crosses hides ``opacity`` of the light along it
+        (1 at most; an obstacle's cell hides all); rays reach ``reach`` metres.
+
+        What a ray reads is kept apart, in ``_block``: each cell's hidden share, on a grid
+        one cell larger on every side whose shell stays 0, so a ray leaving the grid reads
+        an empty cell by clipping alone (no bounds test per sample)."""
+        nx, ny, nz = self.shape
+        self.density = np.zeros_like(self.shade)
+        self.opacity = float(opacity)
+        self.sky_steps = max(1, int(math.ceil(float(reach) / self.cell)))
+        self._shell_strides = np.array([1, nx + 2, (nx + 2) * (ny + 2)], dtype=np.int64)
+        self._block = np.zeros((nx + 2) * (ny + 2) * (nz + 2))
+        solid = np.flatnonzero(self.solid)
+        self._block[self._shelled(solid)] = 1.0
+        # The rays' sample offsets in cells, step by step (d * step, step = 1 .. steps).
+        steps = np.arange(1, self.sky_steps + 1, dtype=np.float64)
+        self._ray_offsets = steps[:, None, None] * SKY_DIRECTIONS[None, :, :]
+
+    def _shelled(self, cells: np.ndarray) -> np.ndarray:
+        """Flat indices of grid cells in the shelled grid of ``_block``."""
+        nx, ny, _ = self.shape
+        ijk = np.stack([cells % nx, (cells // nx) % ny, cells // (nx * ny)], axis=1) + 1
+        return ijk @ self._shell_strides
 
     # -- cells -----------------------------------------------------------------------------
     def index(self, points: np.ndarray) -> np.ndarray:
@@ -121,6 +188,12 @@ class ShadeGrid:
         # Points in one cell cast one pyramid with their covers summed (in point order).
         cells, inverse = np.unique(self._inner_index(points), return_inverse=True)
         cover = np.ones(len(points)) if cover is None else cover
+        if self.density is not None:
+            own = self.index(points)
+            np.add.at(self.density, own, cover)
+            own = np.unique(own)
+            self._block[self._shelled(own)] = np.where(
+                self.solid[own], 1.0, np.minimum(self.opacity * self.density[own], 1.0))
         total = np.bincount(inverse.ravel(), weights=cover, minlength=len(cells))
         # In slices, so the temporary index arrays stay small (a few MB) for any tree.
         step = max(1, CAST_BATCH // len(offsets))
@@ -154,6 +227,33 @@ class ShadeGrid:
         best = np.argmin(s, axis=1)
         found = np.isfinite(s[np.arange(len(points)), best])
         return np.where(found[:, None], cand[best], directions)
+
+    def sky(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(light, push) per point, from the diffuse sky (enable_sky first). ``light`` in
+        [0, 1]: the share of the overcast sky's light that reaches the point. ``push``: the
+        way the shade turns it, minus the sum of each direction's weight times the share of
+        it hidden times the direction - zero in an open sky, pointing away from what hides
+        the sky, and as long as the light hidden."""
+        n = len(points)
+        dirs, k = SKY_DIRECTIONS, len(SKY_WEIGHTS)
+        passed = np.ones((n, k))
+        start = (points - self.origin) / self.cell + 1.0    # in cells of the shelled grid
+        top = np.array(self.shape, dtype=np.int64) + 1
+        for offset in self._ray_offsets:                # out along every ray, step by step
+            at = np.floor(start[:, None, :] + offset[None, :, :]).astype(np.int64)
+            np.maximum(at, 0, out=at)
+            np.minimum(at, top, out=at)
+            cells = at @ self._shell_strides
+            passed = passed * (1.0 - self._block[cells])
+        hidden = 1.0 - passed
+        light = np.zeros(n)
+        push = np.zeros((n, 3))
+        for j in range(k):                              # a fixed order of sums
+            w = SKY_WEIGHTS[j]
+            light = light + w * (1.0 - hidden[:, j])
+            push = push - (w * hidden[:, j])[:, None] * dirs[j][None, :]
+        push[:, 2] = 0.0
+        return light, push
 
     # -- obstacles ---------------------------------------------------------------------------
     def mark_solid(self, triangles: np.ndarray) -> int:

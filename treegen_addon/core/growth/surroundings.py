@@ -149,6 +149,12 @@ class _Stand:
         self.vigour = (Vigour(self.parent, self.type0, p.light_apical_control)
                        if p.light and p.light_vigour else None)
         self.cover = np.minimum(self.area / (grid.cell * grid.cell), 1.0)
+        # The diffuse sky (light.py) only where light vigour reads it: light alone stays the
+        # pyramid's, bit for bit.
+        self.sky = self.vigour is not None and (p.light_diffuse > 0.0
+                                                 or p.light_diffuse_tropism > 0.0)
+        if self.sky:
+            grid.enable_sky(p.light_diffuse_opacity, p.light_diffuse_reach)
         self.stats.update(light_cell_size=grid.cell, light_grid_cells=int(np.prod(grid.shape)),
                           light_grid_bytes=grid.nbytes, pruned=self.pruned_count)
         n = len(self.type0)
@@ -210,8 +216,15 @@ class _Stand:
             light = grid.exposure(start)
             stop |= (light < p.light_stop_exposure) & has_parent
             if self.vigour is not None:
-                stop |= self._grow_by_vigour(p, g, light, stop, has_parent)
+                sky, push = grid.sky(start) if self.sky else (None, None)
+                felt = self._vigour_light(p, light, sky)
+                stop |= self._grow_by_vigour(p, g, felt, stop, has_parent)
             d = self._toward_light(p, grid, start, d)
+            if self.sky and p.light_diffuse_tropism > 0.0:
+                # Phototropism toward the more open sky (Palubicki et al. 2009's shoots
+                # turn toward the most light): pushed away from what hides the sky, as
+                # hard as the share of light it hides; in an open sky, no turn at all.
+                d = _normalized_rows(d + p.light_diffuse_tropism * push, d)
         if self.exact is not None:
             d, blocked = self._around_obstacles(p, grid, self.exact, start, d,
                                                 self.length[g, None])
@@ -246,8 +259,17 @@ class _Stand:
         has_leaf = np.zeros(len(self.type0), dtype=bool)
         has_leaf[self.parent[tips[self.type0[tips] == FROND]]] = True
         tips = tips[(self.type0[tips] == FROND) | ~has_leaf[tips]]
-        return self.vigour.through(tips, self._felt(p, grid.exposure(self.pos[tips],
-                                                                      self.cover[tips])))
+        light = grid.exposure(self.pos[tips], self.cover[tips])
+        sky = grid.sky(self.pos[tips])[0] if self.sky else None
+        return self.vigour.through(tips, self._felt(p, self._vigour_light(p, light, sky)))
+
+    @staticmethod
+    def _vigour_light(p, light, sky):
+        """The light vigour is allocated from: the pyramid's exposure, with light_diffuse
+        of it taken from the diffuse sky instead (the low sky a neighbour hides)."""
+        if sky is None or p.light_diffuse == 0.0:
+            return light
+        return (1.0 - p.light_diffuse) * light + p.light_diffuse * sky
 
     @staticmethod
     def _felt(p, q):
