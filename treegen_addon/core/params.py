@@ -498,19 +498,19 @@ class TreeGrowthProperties:
         "stops growing (a new branch is not grown)", section="Surroundings", lo=0.0, hi=1.0)
     light_diffuse: float = _p(
         1.0, "With light vigour: the share of a bud's light taken from the diffuse overcast "
-        "sky seen in 17 directions down to the horizon (a taller neighbour hides its low "
-        "sky) instead of the shadow pyramid straight above (0: the pyramid alone)",
+        "sky, seen in 17 directions down to the horizon (a taller neighbour hides its low "
+        "sky), instead of the shadow pyramid straight above (0: the pyramid alone)",
         section="Surroundings", lo=0.0, hi=1.0)
     light_diffuse_opacity: float = _p(
         1.0, "With light vigour and diffuse light: the share of a sky direction's light a "
-        "node hiding a whole cell face takes away where the direction's ray crosses it",
-        section="Surroundings", lo=0.0, hi=10.0)
+        "cell its ray crosses hides per node hiding the whole cell face (at most all of it; "
+        "1: as the covers say)", section="Surroundings", lo=0.0, hi=10.0)
     light_diffuse_reach: float = _p(
         12.0, "With light vigour and diffuse light: how far a bud looks along each sky "
         "direction for what hides it", section="Surroundings", unit="m", lo=0.0, hi=100.0)
     light_diffuse_tropism: float = _p(
-        4.0, "With light vigour: pull of each node away from what hides its sky, times the "
-        "share of the sky's light hidden (0: none; nothing turns in an open sky)",
+        4.0, "With light vigour: pull of each node sideways, away from what hides its sky, "
+        "times the share of the sky's light hidden (0: none; nothing turns in an open sky)",
         section="Surroundings", lo=0.0, hi=10.0)
     obstacle_response: str = _p(
         "deflect", "A branch growing into an obstacle turns aside (deflect) or stops there",

@@ -17,7 +17,9 @@ always comes first) and each node, standing where its (possibly bent) parent put
    frond that stops is not grown at all; "enters" is tested on the grid's cells and on the
    obstacles' own triangles (core/growth/obstacles.py);
    with light_vigour, a shoot that still grows takes its length from the light allocated
-   to it, or stalls (core/growth/vigour.py);
+   to it, or stalls (core/growth/vigour.py); that light is the diffuse sky's (light.py,
+   light_diffuse), and a node also turns away from what hides its sky
+   (light_diffuse_tropism);
 4. casts its shadow pyramid into the grid.
 
 After the last year each branch that is not a trunk is shed (with what grows from it) when

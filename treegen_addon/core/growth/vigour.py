@@ -2,7 +2,9 @@
 allocation of Palubicki et al. 2009 (section 4.3) over the trees being settled.
 
 Each year, the buds about to grow (the nodes of that year whose parents are settled)
-report the light Q they receive (their exposure in the shade grid). The light flows to the
+report the light Q they receive (their exposure in the shade grid; with light_diffuse, the
+share of the overcast sky they see, light.py, so a taller neighbour on one side darkens
+that side). The light flows to the
 root: every node collects the light of the buds above it. Vigour then flows back up from
 the root and is split at every node between its continuation (the main axis) and its new
 branches (the laterals) in proportion to
