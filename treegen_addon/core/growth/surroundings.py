@@ -255,15 +255,17 @@ class _Stand:
 
     def _final_vigour(self, p, grid) -> np.ndarray:
         """Per node, its vigour in the grown tree: the allocation of the light its leaves
-        (its branch tips where a branch has none) receive."""
+        (its branch tips where a branch has none) receive from straight above (the
+        pyramid's exposure). Not the diffuse sky's: a crown's inner shoots hide each other's
+        low sky, and shedding by it thinned a lone oak to 40-50 % of its leaves; the sky
+        already shaped where the tree grew."""
         tips = np.flatnonzero(self.alive & (self.parent >= 0)
                               & ((self.type0 == FROND) | (self.type == END)))
         has_leaf = np.zeros(len(self.type0), dtype=bool)
         has_leaf[self.parent[tips[self.type0[tips] == FROND]]] = True
         tips = tips[(self.type0[tips] == FROND) | ~has_leaf[tips]]
         light = grid.exposure(self.pos[tips], self.cover[tips])
-        sky = grid.sky(self.pos[tips])[0] if self.sky else None
-        return self.vigour.through(tips, self._felt(p, self._vigour_light(p, light, sky)))
+        return self.vigour.through(tips, self._felt(p, light))
 
     @staticmethod
     def _vigour_light(p, light, sky):
