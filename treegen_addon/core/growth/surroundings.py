@@ -17,7 +17,9 @@ always comes first) and each node, standing where its (possibly bent) parent put
    frond that stops is not grown at all; "enters" is tested on the grid's cells and on the
    obstacles' own triangles (core/growth/obstacles.py);
    with light_vigour, a shoot that still grows takes its length from the light allocated
-   to it, or stalls (core/growth/vigour.py);
+   to it, or stalls (core/growth/vigour.py); that light is the diffuse sky's (light.py,
+   light_diffuse), and a node also turns away from what hides its sky
+   (light_diffuse_tropism);
 4. casts its shadow pyramid into the grid.
 
 After the last year each branch that is not a trunk is shed (with what grows from it) when
@@ -149,6 +151,12 @@ class _Stand:
         self.vigour = (Vigour(self.parent, self.type0, p.light_apical_control)
                        if p.light and p.light_vigour else None)
         self.cover = np.minimum(self.area / (grid.cell * grid.cell), 1.0)
+        # The diffuse sky (light.py) only where light vigour reads it: light alone stays the
+        # pyramid's, bit for bit.
+        self.sky = self.vigour is not None and (p.light_diffuse > 0.0
+                                                 or p.light_diffuse_tropism > 0.0)
+        if self.sky:
+            grid.enable_sky(p.light_diffuse_opacity, p.light_diffuse_reach)
         self.stats.update(light_cell_size=grid.cell, light_grid_cells=int(np.prod(grid.shape)),
                           light_grid_bytes=grid.nbytes, pruned=self.pruned_count)
         n = len(self.type0)
@@ -210,8 +218,15 @@ class _Stand:
             light = grid.exposure(start)
             stop |= (light < p.light_stop_exposure) & has_parent
             if self.vigour is not None:
-                stop |= self._grow_by_vigour(p, g, light, stop, has_parent)
+                sky, push = grid.sky(start) if self.sky else (None, None)
+                felt = self._vigour_light(p, light, sky)
+                stop |= self._grow_by_vigour(p, g, felt, stop, has_parent)
             d = self._toward_light(p, grid, start, d)
+            if self.sky and p.light_diffuse_tropism > 0.0:
+                # Phototropism toward the more open sky (Palubicki et al. 2009's shoots
+                # turn toward the most light): pushed away from what hides the sky, as
+                # hard as the share of light it hides; in an open sky, no turn at all.
+                d = _normalized_rows(d + p.light_diffuse_tropism * push, d)
         if self.exact is not None:
             d, blocked = self._around_obstacles(p, grid, self.exact, start, d,
                                                 self.length[g, None])
@@ -240,14 +255,25 @@ class _Stand:
 
     def _final_vigour(self, p, grid) -> np.ndarray:
         """Per node, its vigour in the grown tree: the allocation of the light its leaves
-        (its branch tips where a branch has none) receive."""
+        (its branch tips where a branch has none) receive from straight above (the
+        pyramid's exposure). Not the diffuse sky's: a crown's inner shoots hide each other's
+        low sky, and shedding by it thinned a lone oak to 40-50 % of its leaves; the sky
+        already shaped where the tree grew."""
         tips = np.flatnonzero(self.alive & (self.parent >= 0)
                               & ((self.type0 == FROND) | (self.type == END)))
         has_leaf = np.zeros(len(self.type0), dtype=bool)
         has_leaf[self.parent[tips[self.type0[tips] == FROND]]] = True
         tips = tips[(self.type0[tips] == FROND) | ~has_leaf[tips]]
-        return self.vigour.through(tips, self._felt(p, grid.exposure(self.pos[tips],
-                                                                      self.cover[tips])))
+        light = grid.exposure(self.pos[tips], self.cover[tips])
+        return self.vigour.through(tips, self._felt(p, light))
+
+    @staticmethod
+    def _vigour_light(p, light, sky):
+        """The light vigour is allocated from: the pyramid's exposure, with light_diffuse
+        of it taken from the diffuse sky instead (the low sky a neighbour hides)."""
+        if sky is None or p.light_diffuse == 0.0:
+            return light
+        return (1.0 - p.light_diffuse) * light + p.light_diffuse * sky
 
     @staticmethod
     def _felt(p, q):
