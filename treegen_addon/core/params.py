@@ -509,8 +509,9 @@ class TreeGrowthProperties:
         12.0, "With light vigour and diffuse light: how far a bud looks along each sky "
         "direction for what hides it", section="Surroundings", unit="m", lo=0.0, hi=100.0)
     light_diffuse_tropism: float = _p(
-        4.0, "With light vigour: pull of each node sideways, away from what hides its sky, "
-        "times the share of the sky's light hidden (0: none; nothing turns in an open sky)",
+        4.0, "With light vigour: pull of each branch node sideways, away from what hides its "
+        "sky, times the share of the sky's light hidden (0: none; nothing turns in an open "
+        "sky; the trunk stays upright)",
         section="Surroundings", lo=0.0, hi=10.0)
     obstacle_response: str = _p(
         "deflect", "A branch growing into an obstacle turns aside (deflect) or stops there",

@@ -226,7 +226,10 @@ class _Stand:
                 # Phototropism toward the more open sky (Palubicki et al. 2009's shoots
                 # turn toward the most light): pushed away from what hides the sky, as
                 # hard as the share of light it hides; in an open sky, no turn at all.
-                d = _normalized_rows(d + p.light_diffuse_tropism * push, d)
+                # The trunk is exempt (as from gravity): its own gravitropism holds it
+                # upright, and turned like a shoot it laid an oak beside a wall at 45 deg.
+                limb = (self.order[g] > 0)[:, None]
+                d = _normalized_rows(d + p.light_diffuse_tropism * limb * push, d)
         if self.exact is not None:
             d, blocked = self._around_obstacles(p, grid, self.exact, start, d,
                                                 self.length[g, None])
