@@ -287,9 +287,25 @@ def read_clips(path) -> dict:
 
 @pytest.fixture(scope="module")
 def clip_files(tmp_path_factory):
+    """The clip tree as usda and usdc: written on the lines whose bpy has pxr, refused on the
+    others (4.2), which the tests below then check instead of the file."""
     out = tmp_path_factory.mktemp("usd_clips")
     proc = treegen("generate", *CLIP_TREE, "--format", "usda,usdc", "--out", out)
     return out, proc
+
+
+def written(clip_files) -> bool:
+    """Whether this line wrote the clip files; where it cannot (no pxr), that it refused them
+    as a usage error (exit status 2) while planning, before any tree was built, saying why
+    and writing nothing."""
+    out, proc = clip_files
+    if WRITES_CLIPS:
+        assert proc.returncode == 0, proc.stderr
+        return True
+    assert proc.returncode == 2, proc.stderr
+    assert "no USD Python module (pxr)" in proc.stderr and "animation_clips" in proc.stderr
+    assert [p.name for p in out.rglob("*") if p.is_file()] == []
+    return False
 
 
 @pytest.fixture(scope="module")
@@ -317,12 +333,12 @@ def _rest_relative(facts, joint: int) -> np.ndarray:
     return (np.linalg.inv(bind[parent]) @ bind[joint])[:3, :3]
 
 
-@pytest.mark.skipif(not WRITES_CLIPS, reason="bpy 4.2 has no pxr: see the 4.2 test below")
 @pytest.mark.parametrize("fmt", ["usda", "usdc"])
 def test_every_clip_is_a_skel_animation_and_the_default_one_is_bound(clip_files, clip_model,
                                                                     fmt):
-    out, proc = clip_files
-    assert proc.returncode == 0, proc.stderr
+    if not written(clip_files):
+        return
+    out = clip_files[0]
     facts = read_clips(out / f"default_{SEED}.{fmt}")
     titles = [c.name.capitalize() for c in clip_model.clips]
     assert list(facts["anims"]) == titles                  # one prim per clip, in order
@@ -345,12 +361,12 @@ def test_every_clip_is_a_skel_animation_and_the_default_one_is_bound(clip_files,
             assert np.abs(first - end).max() < 1e-6, clip.name
 
 
-@pytest.mark.skipif(not WRITES_CLIPS, reason="bpy 4.2 has no pxr: see the 4.2 test below")
 def test_a_non_default_clip_holds_its_keys(clip_files, clip_model):
     """Storm (not the default) at a key that falls on a frame: each joint's rotation is
     its rest relative to its parent times the core's key; and it is not Calm's pose."""
-    out, proc = clip_files
-    assert proc.returncode == 0, proc.stderr
+    if not written(clip_files):
+        return
+    out = clip_files[0]
     facts = read_clips(out / f"default_{SEED}.usdc")
     storm = next(c for c in clip_model.clips if c.name == "storm")
     frames = storm.times * 24.0
@@ -374,14 +390,14 @@ def test_a_non_default_clip_holds_its_keys(clip_files, clip_model):
         assert np.allclose(scales, want[:, None], rtol=2e-3, atol=1e-7), k
 
 
-@pytest.mark.skipif(not WRITES_CLIPS, reason="bpy 4.2 has no pxr: see the 4.2 test below")
 def test_a_clip_written_by_treegen_poses_the_tree_as_blenders_exporter_does(clip_files,
                                                                            tmp_path):
     """The same tree with Storm first: Blender's exporter samples Storm itself; TreeGen's
     Storm of the calm-first file is that, within float32 noise. And the same tree gives
     the same stage again."""
-    out, proc = clip_files
-    assert proc.returncode == 0, proc.stderr
+    if not written(clip_files):
+        return
+    out = clip_files[0]
     swapped = [a if a != f"animation_clips={CLIPS}" else "animation_clips=storm,calm"
                for a in map(str, CLIP_TREE)]
     proc = treegen("generate", *swapped, "--format", "usdc", "--out", tmp_path / "swapped")
@@ -409,11 +425,15 @@ def test_a_single_clip_file_is_the_exporters_own(usd_files):
     assert name in ("Tree_Wind", "Anim") and facts["variant_sets"] == []
 
 
-@pytest.mark.skipif(WRITES_CLIPS, reason="this line writes every clip (tests above)")
-def test_without_pxr_several_clips_fail_clearly_and_write_nothing(clip_files):
-    """Refused as a usage error (exit status 2) while the run is planned, before any tree of
-    the batch is built."""
-    out, proc = clip_files
-    assert proc.returncode == 2
-    assert "no USD Python module (pxr)" in proc.stderr and "animation_clips" in proc.stderr
-    assert [p.name for p in out.rglob("*") if p.is_file()] == []
+def test_without_pxr_several_clips_in_usd_are_refused_while_planning(monkeypatch):
+    """On every line, as on 4.2: a Blender without its USD module refuses a USD format with
+    several clips when the run is planned, naming the parameter; one clip is planned."""
+    from treegen_addon.blender.export import usd_clips
+    from treegen_addon.cli.common import UsageError
+    from treegen_addon.cli.plan import check_usd_clips
+    monkeypatch.setattr(usd_clips, "_bundled_site_packages", lambda: None)
+    several = TreeGrowthProperties.from_dict(CLIP_PARAMS)
+    with pytest.raises(UsageError, match=r"--format usdc with animation_clips=.*no USD Python"):
+        check_usd_clips(several, ["glb", "usdc"])
+    check_usd_clips(several, ["glb", "fbx"])                  # no USD: nothing to refuse
+    check_usd_clips(several.replace(animation_clips="storm"), ["usdc"])
