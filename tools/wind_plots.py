@@ -46,10 +46,13 @@ BAND_COLOURS = ("#d9e8f5", "#e3f1dc", "#f7e6d4")
 
 
 def world_angles(model, clip) -> np.ndarray:
-    """(B, K) degrees: each bone's key angle plus its ancestors', over one loop."""
-    axes = rest_space_axes(model.bones, clip.axis)
+    """(B, K) degrees: each bone's key angle about up x wind plus its ancestors', over one
+    loop (the bones that turn across the wind count 0: this is the along-wind bend)."""
+    along_axes = rest_space_axes(model.bones, clip.axis)
+    axes = along_axes if clip.local_axes is None else clip.local_axes
     _, local = sway_axes_and_angles(clip.quaternions, axes)
-    world = np.degrees(local[:, :-1])
+    along = np.einsum("bi,bi->b", axes, along_axes) > 0.5
+    world = np.degrees(np.where(along[:, None], local[:, :-1], 0.0))
     for b, parent in enumerate(model.bones.parent.tolist()):
         if parent >= 0:
             world[b] += world[parent]

@@ -1,7 +1,9 @@
 """The layered wind (issue 31, docs/wind.md), measured on its baked keys: the loop closes,
 a twig tip moves in three bands, a bone's frequency falls with the length it carries,
 siblings are out of step and twigs in step with the trunk, the lean grows as U^1..1.5, a
-storm moves branches more than twigs, and a gust crosses a row of trees at the wind speed.
+storm moves branches more than twigs, a gust crosses a row of trees at the wind speed, the
+sway crosses the wind too (ellipses), and the keys' slopes make the cubic between them
+follow the sway.
 The test tree is the issue's: the oak, seed 2. tests/helpers/wind_measure.py reads the keys
 as an exporter would; nothing here calls the model's own code."""
 
@@ -36,18 +38,47 @@ def angles(model, name):
 
 def test_every_clip_loops_with_value_and_slope_continuous(oak):
     """The last key is the first, and the keys repeated loop after loop are band-limited:
-    nothing above 4 Hz in their spectrum, which a jump in value or slope at the seam would
-    spread up to the 12 Hz Nyquist limit. The budget stated in docs/wind.md: 24 keys a
-    second (a key a frame at 24 fps, six per cycle at 4 Hz); faster flutter is shader data."""
+    nothing above 4 Hz in their spectrum (along the wind or across it), which a jump in
+    value or slope at the seam would spread up to the 6 Hz Nyquist limit of the keys. The
+    budget stated in docs/wind.md: 12 keys a second a bone, and one more to close the loop
+    (three per cycle at 4 Hz, a key every other frame at 24 fps); faster flutter is shader
+    data."""
     for clip in oak.clips:
         q = clip.quaternions
         assert np.array_equal(q[:, 0], q[:, -1]), clip.name
+        assert np.array_equal(clip.rates[:, 0], clip.rates[:, -1]), clip.name
         assert clip.times[0] == 0.0 and clip.times[-1] == pytest.approx(clip.period)
         keys = q.shape[1] - 1
-        assert keys == math.ceil(clip.period * 24 - 1e-9), clip.name
-        local, _, loop = angles(oak, clip.name)
-        f, power = wm.power(local, loop)
+        assert keys == math.ceil(clip.period * 12 - 1e-9), clip.name
+        own = wm.own_angles(clip, oak.bones, oak.params.wind_direction)
+        f, power = wm.power(own, clip.period)
         assert power[:, f > 4.0 + 1e-9].sum() <= 1e-20 * power.sum(), clip.name
+
+
+def test_each_key_carries_the_sways_exact_slope_and_the_cubic_follows_it(oak):
+    """The keys' rates (the Bezier handles' slopes) are the derivative of the band-limited
+    signal the keys sample (its spectral derivative), and the cubic through two keys with
+    those slopes - what Blender and glTF's CUBICSPLINE play between them - passes within
+    3% of the bone's RMS sway of that signal halfway between the keys, on every bone of
+    every clip. Straight lines between the keys would miss it by about a quarter."""
+    for clip in oak.clips:
+        own = wm.own_angles(clip, oak.bones, oak.params.wind_direction)
+        keys = own.shape[1]
+        step = clip.period / keys
+        spectrum = np.fft.rfft(own, axis=1)
+        f = np.fft.rfftfreq(keys, step)
+        slope = np.fft.irfft(spectrum * (2j * np.pi * f), n=keys, axis=1)
+        rates = clip.rates[:, :-1]
+        assert np.abs(slope - rates).max() < 1e-9 * np.abs(rates).max(), clip.name
+        halfway = np.fft.irfft(spectrum, n=2 * keys, axis=1)[:, 1::2] * 2.0
+        after, rate_after = np.roll(own, -1, axis=1), np.roll(rates, -1, axis=1)
+        cubic = (own + after) / 2.0 + step * (rates - rate_after) / 8.0
+        rms = np.sqrt(np.mean((own - own.mean(axis=1, keepdims=True)) ** 2, axis=1))
+        moving = rms > 0.0
+        miss = np.sqrt(np.mean((cubic - halfway) ** 2, axis=1))[moving] / rms[moving]
+        assert miss.max() < 0.03, (clip.name, miss.max())
+        straight = np.sqrt(np.mean(((own + after) / 2.0 - halfway) ** 2, axis=1))
+        assert np.median(straight[moving] / rms[moving]) > 0.1, clip.name
 
 
 def test_twig_tips_move_in_three_bands(oak):
@@ -76,8 +107,9 @@ def test_each_band_is_broadband_not_one_tone(oak):
 
 
 def test_dominant_frequency_falls_with_the_length_a_bone_carries(oak):
-    local, _, loop = angles(oak, "breeze")
-    f, power = wm.power(local, loop)
+    clip = next(c for c in oak.clips if c.name == "breeze")
+    own = wm.own_angles(clip, oak.bones, oak.params.wind_direction)
+    f, power = wm.power(own, clip.period)
     dominant = f[np.argmax(power, axis=1)]
     rho = wm.spearman(dominant, wm.carried_length(oak.bones))
     assert rho <= -0.6, rho
@@ -141,6 +173,62 @@ def test_wind_direction_turns_the_lean(oak):
     turned = build_tree(p)
     local = wm.local_angles(turned.clips[0], turned.bones, (1.0, 0.0, 0.0))
     assert wm.world_angles(local, turned.bones.parent).mean() > 0.0
+
+
+def cross_and_along(model, name):
+    """(B, K) twice, radians: each bone's world angle across the wind and along it, means
+    removed (the lean)."""
+    clip = next(c for c in model.clips if c.name == name)
+    along, cross = wm.axis_angles(clip, model.bones, model.params.wind_direction)
+    world = [wm.world_angles(a, model.bones.parent) for a in (cross, along)]
+    return [w - w.mean(axis=1, keepdims=True) for w in world]
+
+
+def test_twig_tips_and_the_trunk_trace_ellipses_across_the_wind(oak):
+    """Cross-wind sway (wind_cross 0.5): at the trunk's top and every twig tip the sway
+    across the wind has an RMS of 0.5 to 1.5 times wind_cross that along it (the twigs' own
+    flutter is along the wind only, so a tip sits lower than the trunk), out of step with
+    it (|r| < 0.5 at every tip, every clip), so each path is an ellipse, not a line: its
+    minor axis at least a fifth of its major (a single-axis sway has none). No lean across
+    the wind."""
+    share = oak.params.wind_cross
+    points = np.concatenate([[wm.trunk_top(oak)], wm.twig_tips(oak)])
+    for name in ("calm", "breeze", "storm"):
+        cross, along = (w[points] for w in cross_and_along(oak, name))
+        ratio = np.sqrt(np.mean(cross ** 2, axis=1) / np.mean(along ** 2, axis=1))
+        assert (0.5 * share <= ratio).all() and (ratio <= 1.5 * share).all(), \
+            (name, ratio.min(), ratio.max())
+        r = np.array([wm.pearson(c, a) for c, a in zip(cross, along)])
+        assert np.abs(r).max() < 0.5, (name, np.abs(r).max())
+        spread = np.array([np.linalg.eigvalsh(np.cov(np.stack([c, a]))) for c, a in
+                           zip(cross, along)])
+        assert np.sqrt(spread[:, 0] / spread[:, 1]).min() >= 0.2, name
+        _, local, _ = angles(oak, name)
+        clip = next(c for c in oak.clips if c.name == name)
+        _, cross_local = wm.axis_angles(clip, oak.bones, oak.params.wind_direction)
+        world_cross = wm.world_angles(cross_local, oak.bones.parent)[points]
+        assert np.abs(world_cross.mean(axis=1)).max() < 0.05 * np.sqrt(
+            np.mean(world_cross ** 2, axis=1)).max(), name
+
+
+def test_the_cross_wind_sway_scales_with_wind_cross_and_zero_turns_it_off(oak):
+    """Half the wind_cross: every bone's cross-wind angle halves, the along-wind ones stay;
+    wind_cross 0: every bone turns about up x wind, as before the cross-wind sway."""
+    half = build_tree(dataclasses.replace(oak.params, wind_cross=oak.params.wind_cross / 2,
+                                          animation_clips="breeze"))
+    breeze = next(c for c in oak.clips if c.name == "breeze")
+    along, cross = wm.axis_angles(breeze, oak.bones, oak.params.wind_direction)
+    along_half, cross_half = wm.axis_angles(half.clips[0], half.bones,
+                                            oak.params.wind_direction)
+    assert np.abs(cross).max() > 0.0
+    np.testing.assert_allclose(cross_half, cross / 2, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(along_half, along, rtol=1e-12, atol=1e-15)
+    none = build_tree(dataclasses.replace(oak.params, wind_cross=0.0,
+                                          animation_clips="breeze"))
+    along_none, cross_none = wm.axis_angles(none.clips[0], none.bones,
+                                            oak.params.wind_direction)
+    assert np.abs(cross_none).max() < 1e-15 * np.abs(along_none).max()
+    assert (np.ptp(along_none, axis=1) > 0).all()      # every bone sways along the wind
 
 
 ROW = dict(max_iteration_count=12, wind_model="layered", animation_clips="breeze,storm",
@@ -214,7 +302,8 @@ def test_layered_keys_are_the_same_every_time():
 
 @pytest.mark.parametrize("field, value", [("wind_model", "breezy"), ("wind_speed", -1.0),
                                           ("storm_speed", float("nan")), ("wind_gusts", 0),
-                                          ("wind_drag_exponent", 9.0)])
+                                          ("wind_drag_exponent", 9.0),
+                                          ("wind_cross", 1.5)])
 def test_bad_layered_parameters_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         TreeGrowthProperties(**{field: value}).validate()
@@ -233,6 +322,8 @@ for m, _ in build_grove(p):
     for clip in m.clips:
         h.update(clip.times.tobytes())
         h.update(clip.quaternions.tobytes())
+        h.update(clip.rates.tobytes())
+        h.update(clip.local_axes.tobytes())
 print_digest(h)
 """
 

@@ -3,8 +3,10 @@ bone's sway axis, world angles down the chains, spectra over the loop, band-pass
 rank correlation. Nothing here calls the layered wind's code: the keys are read as an
 exporter would, and the tree's sizes from the bones and nodes.
 
-Every bone turns about up x wind (in its rest space), and a rotation about an axis leaves that
-axis where it is, so a bone's world angle is the sum of its own and its ancestors' angles.
+Every bone turns about up x wind (in its rest space), or in the layered wind's cross-wind
+sway about the horizontal downwind axis, and a rotation about an axis leaves that axis where
+it is, so a bone's world angle about either is the sum of its own and its ancestors' (to
+first order when the rig turns about both).
 """
 
 from __future__ import annotations
@@ -14,22 +16,48 @@ import numpy as np
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def local_angles(clip, bones, wind_direction) -> np.ndarray:
-    """(B, K) radians: each bone's key rotations about its rest-space sway axis (the closing
-    key dropped, so K keys span the loop once, evenly)."""
-    axis = np.cross(UP, np.asarray(wind_direction, float))
-    axis /= np.linalg.norm(axis)
+def _rest_axes(bones, axis) -> np.ndarray:
     local = np.einsum("bji,j->bi", bones.matrix[:, :3, :3], axis)
-    local /= np.linalg.norm(local, axis=1, keepdims=True)
+    return local / np.linalg.norm(local, axis=1, keepdims=True)
+
+
+def axis_angles(clip, bones, wind_direction):
+    """(B, K) radians twice: each bone's key rotations about its rest-space sway axis (up x
+    wind) and about its rest-space cross-wind axis (horizontal downwind: turning about it
+    tips a bone across the wind), the closing key dropped, so K keys span the loop once,
+    evenly. Every bone turns about one of the two (the other angle is 0)."""
+    wind = np.asarray(wind_direction, float)
+    axis = np.cross(UP, wind)
+    axis /= np.linalg.norm(axis)
+    across = wind - (wind @ UP) * UP
+    across /= np.linalg.norm(across)
     q = clip.quaternions
-    off = q[..., 1:] - np.einsum("bkj,bj->bk", q[..., 1:], local)[..., None] * local[:, None]
-    assert float(np.abs(off).max()) < 1e-9, "a bone turns about another axis"
-    along = np.einsum("bkj,bj->bk", q[..., 1:], local)
-    return np.unwrap(2.0 * np.arctan2(along, q[..., 0]), axis=1)[:, :-1]
+    out = []
+    for a in (_rest_axes(bones, axis), _rest_axes(bones, across)):
+        along = np.einsum("bkj,bj->bk", q[..., 1:], a)
+        out.append((along, np.unwrap(2.0 * np.arctan2(along, q[..., 0]), axis=1)[:, :-1]))
+    (va, along), (vc, cross) = out
+    off = np.minimum(np.abs(va).max(axis=1), np.abs(vc).max(axis=1))
+    assert float(off.max()) < 1e-9, "a bone turns about both axes, or another one"
+    return along, cross
+
+
+def local_angles(clip, bones, wind_direction) -> np.ndarray:
+    """(B, K) radians: each bone's key rotations about its rest-space sway axis (up x wind);
+    0 on a bone that turns across the wind."""
+    return axis_angles(clip, bones, wind_direction)[0]
+
+
+def own_angles(clip, bones, wind_direction) -> np.ndarray:
+    """(B, K) radians: each bone's key rotations about its own axis, along or across."""
+    along, cross = axis_angles(clip, bones, wind_direction)
+    return along + cross
 
 
 def world_angles(local: np.ndarray, parent: np.ndarray) -> np.ndarray:
-    """(B, K) each bone's angle plus its ancestors' (parents precede their children)."""
+    """(B, K) each bone's angle plus its ancestors' (parents precede their children): exact
+    about one axis, and to first order in the angles (a few degrees here) for the along- and
+    cross-wind angles of a rig that turns about both."""
     world = np.array(local, copy=True)
     for b in range(len(parent)):
         if parent[b] >= 0:

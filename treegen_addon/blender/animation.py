@@ -253,6 +253,28 @@ def _scratch_curve(action):
     return strip.channelbag(slot, ensure=True).fcurves.new("location", index=0)
 
 
+def _rate_handles(frames, angles, rates, fps):
+    """FREE handles (left, right) as flat float32 (frame, value) pairs per bone for angle
+    curves whose slope at every key is known: ``rates`` (B, K) radians per second (the
+    layered wind's, core/motion/layered_wind.py). A third of the way to the neighbouring
+    keys, as Blender's own handles, at the heights the slope gives: each segment is then the
+    cubic Hermite through both keys and their slopes (the frame is linear in the Bezier
+    parameter). Across the seam the first and the last key are one key."""
+    frames = np.asarray(frames, np.float64)
+    gap = np.diff(frames) / 3.0
+    before = np.concatenate([gap[-1:], gap])
+    after = np.concatenate([gap, gap[:1]])
+    slope = np.asarray(rates, np.float64) / fps          # radians per frame
+    B, K = angles.shape
+    left = np.empty((B, K, 2), np.float32)
+    right = np.empty((B, K, 2), np.float32)
+    left[..., 0] = frames - before
+    left[..., 1] = angles - slope * before
+    right[..., 0] = frames + after
+    right[..., 1] = angles + slope * after
+    return left.reshape(B, 2 * K), right.reshape(B, 2 * K)
+
+
 def _angle_handles(frames, quats, axes, angles):
     """The angle curves' FREE handles (core/motion/sway_handles.py) as flat float32
     (frame, value) pairs per bone, (left, right). The quaternion layout's curves are w and
@@ -353,7 +375,7 @@ def _set_loop_range(action, frame_first: float, frame_last: float) -> None:
 def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
                       frame_start=1, name="Tree_Wind", action=None,
                       interpolation='BEZIER', group_curves=True, rotation='QUATERNION',
-                      axes=None) -> bpy.types.Action:
+                      axes=None, rates=None) -> bpy.types.Action:
     """Write looping rotation keys for ``bone_names`` into an action on ``arm_obj``.
 
     ``times_seconds`` (K,) run 0..period; ``quaternions`` (B, K, 4) are (w, x, y, z) pose-bone
@@ -369,7 +391,10 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
     Keyframe interpolation identifier: BEZIER (a smooth sway, seamless at the loop point:
     auto-clamped cyclic handles on the quaternion curves, and on the angle curves FREE
     handles that turn the bones as those would) or LINEAR (straight segments between keys,
-    as sampled). Returns the action."""
+    as sampled). ``rates`` (B, K), with ``'AXIS_ANGLE'`` and BEZIER: the exact slope of each
+    bone's angle at each key in radians per second; the FREE handles are then placed from
+    it directly (:func:`_rate_handles`) instead of fitted to Blender's quaternion curves.
+    Returns the action."""
     if rotation not in ROTATIONS:
         raise ValueError(f"rotation must be one of {ROTATIONS}, got {rotation!r}")
     times, quats = _checked_arrays(bone_names, times_seconds, quaternions, fps)
@@ -380,7 +405,9 @@ def write_wind_action(arm_obj, bone_names, times_seconds, quaternions, *, fps,
         bone_axes, angles = sway_axes_and_angles(quats, axes)
         co = _key_coordinates(frames, angles[..., None])
         channels = (AXIS_ANGLE_PATH, (0,))
-        if interpolation == 'BEZIER':
+        if interpolation == 'BEZIER' and rates is not None:
+            handles = _rate_handles(frames, angles, rates, fps)
+        elif interpolation == 'BEZIER':
             handles = _angle_handles(frames, quats, bone_axes, angles)
     else:
         co = _key_coordinates(frames, hemisphere_continuous(quats))

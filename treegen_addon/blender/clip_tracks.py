@@ -27,6 +27,14 @@ WIND_ROTATION = 'AXIS_ANGLE'
 ACTION_NAMES = {"breeze": "Tree_Wind"}
 
 
+def wind_axes(bones, clip):
+    """(B, 3) the axis each bone of wind clip ``clip`` turns about, in its rest space: the
+    layered wind's own (some bones turn across the wind), else up x wind."""
+    if clip.local_axes is not None:
+        return clip.local_axes
+    return rest_space_axes(bones, clip.axis)
+
+
 def action_name(clip: str) -> str:
     return ACTION_NAMES.get(clip, f"Tree_{clip_title(clip)}")
 
@@ -90,7 +98,7 @@ def write_clips(context, arm_ob, model, ledger, group_curves: bool) -> None:
                 arm_ob, model.bones.names, clip.times, clip.quaternions, fps=fps,
                 frame_start=scene.frame_start, name=action_name(clip.name), action=action,
                 group_curves=group_curves, rotation=WIND_ROTATION,
-                axes=rest_space_axes(model.bones, clip.axis))
+                axes=wind_axes(model.bones, clip), rates=clip.rates)
         else:
             action_out = animation.write_scale_action(
                 arm_ob, model.bones.names, clip.times, clip.scales, fps=fps,

@@ -124,6 +124,12 @@ class WindKeys:
     period: float
     axis: np.ndarray            # (3,) float64 sway axis in tree space (up x wind)
     name: str = "breeze"        # the clip (core/clip_list.py): calm, breeze or storm
+    # The layered wind (core/motion/layered_wind.py) also hands on, per bone, the axis it
+    # turns about in its rest space (up x wind, or the cross-wind axis) and the exact rate
+    # of its angle at each key, which the Bezier handles carry; None: the chapter's keys,
+    # every bone about ``axis``, handles fitted by blender/animation.py.
+    local_axes: np.ndarray | None = None    # (B, 3) float64 unit axes in rest space
+    rates: np.ndarray | None = None         # (B, K) float64 radians per second
 
 
 @dataclass

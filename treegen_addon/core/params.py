@@ -403,6 +403,10 @@ class TreeGrowthProperties:
     wind_gusts: int = _p(
         2, "Layered wind: gusts a loop (each rises fast and falls slowly; a clip's gustiness "
         "sets how far its lean and sway surge)", section="Wind", lo=1, hi=32)
+    wind_cross: float = _p(
+        0.5, "Layered wind: the cross-wind sway's RMS over the along-wind sway's (trees trace "
+        "ellipses, not lines: every other bone of a branch turns across the wind, on a sway of "
+        "its own; 0: along the wind only)", section="Wind", lo=0.0, hi=1.0)
     grow_duration: float = _p(
         8.0, "Grow clip: seconds from a seedling at the root to the full tree",
         section="Wind", unit="s", lo=0.1, hi=3600.0)

@@ -63,8 +63,12 @@ BRANCH_RATIO = (2.0, 4.0)       # branch frequency over the trunk's (cantilever 
 FREQUENCY_JITTER = 0.1          # a branch's frequency varies by +-10% (hash of its position)
 TWIG_HZ = 3.2                   # the twig layer at the ends of chains
 BONE_TOP_HZ = 4.0               # the highest frequency bone keys carry
-KEYS_PER_CYCLE = 6              # at BONE_TOP_HZ: 24 keys a second (a key a frame at 24 fps)
-MAX_KEYS = 4800                 # a longer loop is keyed more sparsely (and its top lower)
+KEYS_PER_CYCLE = 3              # at BONE_TOP_HZ: 12 keys a second (a key every other frame
+                                # at 24 fps). Each key carries its exact slope (the Bezier
+                                # handles), so the cubic between keys follows a 4 Hz line
+                                # within 5% and the 3.2 Hz twig layer within 2%; 24 keys a
+                                # second cost twice the keys for nothing the eye sees
+MAX_KEYS = 2400                 # a longer loop is keyed more sparsely (and its top lower)
 DAMPING = {"trunk": 0.12, "branch": 0.15, "twig": 0.25}   # damping ratios (>= 0.08: Moore
                                                           # & Maguire 2004)
 HIGH_PASS = 0.5                 # a layer's bins start at this share of its frequency,
@@ -86,7 +90,10 @@ class Layout:
     """What the layered wind reads off a skeleton standing at its place."""
 
     branch_of_bone: np.ndarray      # (B,) index into the branches below
-    weight: np.ndarray              # (B,) the bone's share of its branch's turn
+    weight: np.ndarray              # (B,) the bone's share of its branch's turn along the
+                                    # wind (0 on a cross bone)
+    cross: np.ndarray               # (B,) bool: the bone turns across the wind instead
+    cross_weight: np.ndarray        # (B,) its share of the branch's cross-wind turn
     is_trunk: np.ndarray            # (nb,) bool per branch
     frequency: np.ndarray           # (nb,) natural frequency of each branch (Hz)
     branch_key: np.ndarray          # (nb,) uint64 hash of the branch's first bone's middle
@@ -146,9 +153,10 @@ def trunk_frequency(bones: Skeleton, nodes: Nodes) -> float:
     return min(max(490.0 * diameter / height**2, TRUNK_HZ[0]), TRUNK_HZ[1])
 
 
-def layout_of(bones: Skeleton, nodes: Nodes, place) -> Layout:
+def layout_of(bones: Skeleton, nodes: Nodes, place, cross_wind: bool = True) -> Layout:
     """The branches, weights and frequencies of the layered wind on ``bones``, standing at
-    ``place`` (world position of the tree's origin)."""
+    ``place`` (world position of the tree's origin); ``cross_wind``: every other bone of a
+    branch turns across the wind (else every bone along it)."""
     branches, branch_of_bone = np.unique(bones.branch, return_inverse=True)
     branch_of_bone = branch_of_bone.reshape(-1)
     length = np.maximum(np.linalg.norm(bones.tail - bones.head, axis=1), 1e-9)
@@ -167,6 +175,29 @@ def layout_of(bones: Skeleton, nodes: Nodes, place) -> Layout:
             reach[b] += reach[bones.parent[b]]
     weight = np.where(on_trunk, length / float(reach[on_trunk].max()),
                       length / total[branch_of_bone])
+    has_child = np.zeros(len(bones), bool)
+    has_child[bones.parent[bones.parent >= 0]] = True
+    # Cross-wind: one angle curve a bone turns it about one axis, so every other bone of a
+    # branch (counted from its base; the trunk's from the root, forks and all) turns about
+    # the cross-wind axis instead, and the branch's tip traces an ellipse. Chain ends stay
+    # along the wind (they carry the twig layer). Each set takes the whole branch's turn of
+    # its kind, shared by length, so the branch bends as far along the wind as before.
+    group = np.where(on_trunk, len(branches), branch_of_bone)
+    step = np.zeros(len(bones), np.int64)
+    for b in range(len(bones)):
+        parent = bones.parent[b]
+        if parent >= 0 and group[parent] == group[b]:
+            step[b] = step[parent] + 1
+    cross = (step % 2 == 1) & has_child & cross_wind
+    whole = np.zeros(len(branches) + 1)
+    along_sum = np.zeros(len(branches) + 1)
+    cross_sum = np.zeros(len(branches) + 1)
+    np.add.at(whole, group, weight)
+    np.add.at(along_sum, group, np.where(cross, 0.0, weight))
+    np.add.at(cross_sum, group, np.where(cross, weight, 0.0))
+    cross_weight = np.where(cross, weight * whole[group]
+                            / np.where(cross_sum[group] > 0, cross_sum[group], 1.0), 0.0)
+    weight = np.where(cross, 0.0, weight * whole[group] / along_sum[group])
     # The middle of a bone, not its head: sibling branches start at one point.
     world = (np.asarray(bones.head, np.float64) + bones.tail) / 2.0 + np.asarray(place,
                                                                               np.float64)
@@ -181,10 +212,9 @@ def layout_of(bones: Skeleton, nodes: Nodes, place) -> Layout:
     jitter = 1.0 + FREQUENCY_JITTER * (2.0 * unit_hash(branch_key, 1) - 1.0)
     ratio = np.clip(np.sqrt(height / np.maximum(carried[base], 1e-9)), *BRANCH_RATIO)
     frequency = np.where(is_trunk, f_trunk, f_trunk * ratio * jitter)
-    has_child = np.zeros(len(bones), bool)
-    has_child[bones.parent[bones.parent >= 0]] = True
     twig = ~has_child & ~is_trunk[branch_of_bone]
-    return Layout(branch_of_bone=branch_of_bone, weight=weight, is_trunk=is_trunk,
+    return Layout(branch_of_bone=branch_of_bone, weight=weight, cross=cross,
+                  cross_weight=cross_weight, is_trunk=is_trunk,
                   frequency=frequency, branch_key=branch_key, order=order, twig=twig,
                   bone_key=bone_key, trunk_hz=f_trunk)
 
@@ -203,78 +233,97 @@ def top_bin(loop: float, keys: int) -> int:
     return max(1, int(math.floor(min(BONE_TOP_HZ * loop, keys / KEYS_PER_CYCLE))))
 
 
-def cos_table(keys: int) -> list:
-    """cos(2 pi j / keys) for j = 0 .. keys - 1, with libm: bin k at key j is entry k j mod
-    keys (and the sine a quarter-turn back)."""
-    return [math.cos(2.0 * math.pi * j / keys) for j in range(keys)]
+def trig_tables(keys: int):
+    """cos and sin of 2 pi j / keys for j = 0 .. keys - 1, with libm: bin k at key j is
+    entry k j mod keys."""
+    turn = [2.0 * math.pi * j / keys for j in range(keys)]
+    return (np.array([math.cos(x) for x in turn]), np.array([math.sin(x) for x in turn]))
 
 
-def gust_envelope(keys: int, crests: int, lag_share: float, top: int) -> np.ndarray:
+def gust_envelope(keys: int, crests: int, lag_share: float, top: int, loop: float = 1.0):
     """(keys,) the gust at each key, in [-1, 1] with mean 0 over the loop, arriving
-    ``lag_share`` of the loop late: ``crests`` gusts a loop, each a fast rise and a slow fall
-    - the first GUST_HARMONICS terms of a sawtooth's series (sum of sin(2 pi n u) / n),
+    ``lag_share`` of the loop late, and (keys,) its rate per second (the loop ``loop``
+    seconds long): ``crests`` gusts a loop, each a fast rise and a slow fall - the first
+    GUST_HARMONICS terms of a sawtooth's series (sum of sin(2 pi n u) / n),
     Lanczos-smoothed so it does not ring, none above bin ``top``."""
     terms = [n for n in range(1, GUST_HARMONICS + 1) if n * crests <= top]
     width = math.pi / (GUST_HARMONICS + 1)
     sigma = {n: math.sin(width * n) / (width * n) for n in terms}
-    values = []
+    values, rates = [], []
     for j in range(keys):
         u = (j / keys - lag_share) * crests
         values.append(math.fsum(sigma[n] * math.sin(2.0 * math.pi * n * u) / n for n in terms))
+        rates.append(math.fsum(sigma[n] * math.cos(2.0 * math.pi * n * u) for n in terms)
+                     * (2.0 * math.pi * crests / loop))
     peak = max(abs(v) for v in values) or 1.0
-    return np.array(values) / peak
+    return np.array(values) / peak, np.array(rates) / peak
 
 
 # --- Sway ----------------------------------------------------------------------------------
 
-def bin_amplitudes(frequency: float, zeta: float, loop: float, top: int,
-                   floor: float = 0.0) -> list:
-    """Per bin k = 1 .. top the amplitude of a unit-RMS sway at ``frequency``: the power of a
-    damped oscillator driven by a f^(-5/3) spectrum, none below HIGH_PASS of the frequency
-    or below ``floor`` Hz."""
-    power = []
-    for k in range(1, top + 1):
-        r = k / loop / frequency
-        if r < HIGH_PASS or k / loop < floor:
-            power.append(0.0)
-            continue
-        response = 1.0 / ((1.0 - r * r) ** 2 + (2.0 * zeta * r) ** 2)
-        power.append(math.pow(r, SPECTRUM_SLOPE) * response)
-    total = math.fsum(power)
-    if total <= 0.0:            # the band lies above what the keys carry
-        return [0.0] * top
-    return [math.sqrt(2.0 * p / total) for p in power]
+def bin_amplitudes(frequencies, zetas, floors, loop: float, top: int) -> np.ndarray:
+    """(n, top) per sway and bin k = 1 .. top the amplitude of a unit-RMS sway at
+    ``frequencies`` (n,) with damping ratios ``zetas``: the power of a damped oscillator
+    driven by a f^(-5/3) spectrum, none below HIGH_PASS of the frequency or below
+    ``floors`` Hz. Elementwise arithmetic, libm's pow per bin, fsum per row: the same
+    everywhere."""
+    f = np.asarray(frequencies, np.float64)[:, None]
+    zeta = np.asarray(zetas, np.float64)[:, None]
+    bins = np.arange(1, top + 1, dtype=np.float64)[None, :] / loop
+    r = bins / f
+    empty = (r < HIGH_PASS) | (bins < np.asarray(floors, np.float64)[:, None])
+    r = np.where(empty, 1.0, r)
+    slope = np.array([math.pow(x, SPECTRUM_SLOPE) for x in r.ravel().tolist()]).reshape(r.shape)
+    detune = 1.0 - r * r
+    damp = 2.0 * zeta * r
+    power = np.where(empty, 0.0, slope / (detune * detune + damp * damp))
+    total = np.array([math.fsum(row) for row in power.tolist()])
+    # A band that lies above what the keys carry stays silent.
+    scale = np.where(total > 0.0, 2.0 / np.where(total > 0.0, total, 1.0), 0.0)
+    return np.sqrt(power * scale[:, None])
 
 
-def sway_signals(frequencies, zetas, floors, keys_hash, salt: int, loop: float, keys: int,
-                 top: int, table: list) -> np.ndarray:
-    """(n, keys) unit-RMS looping sways, one per frequency (n,), with phases drawn from
-    ``keys_hash`` (n,) uint64 and ``salt``: sum over bins of a_k cos(2 pi k j / keys + phi_k)
-    = a_k (cos phi_k cos_kj - sin phi_k sin_kj)."""
-    n = len(frequencies)
-    out = np.zeros((n, keys))
+def sway_signals(amplitudes: np.ndarray, keys_hash, salt: int, loop: float, keys: int,
+                 tables):
+    """(n, keys) unit-RMS looping sways with bin amplitudes ``amplitudes`` (n, top), phases
+    drawn from ``keys_hash`` (n,) uint64 and ``salt``, and (n, keys) their rates per second:
+    sum over bins of a_k cos(2 pi k j / keys + phi_k) = c_k cos_kj - s_k sin_kj, with c_k =
+    a_k cos phi_k and s_k = a_k sin phi_k, and its derivative -w_k (c_k sin_kj + s_k cos_kj).
+    Whole rows at a time, bin after bin, in place (elementwise sums in a fixed order; a
+    matrix product would round differently from one BLAS to another)."""
+    n, top = amplitudes.shape
+    value = np.zeros((n, keys))
+    rate = np.zeros((n, keys))
     if n == 0:
-        return out
-    amps = np.array([bin_amplitudes(float(f), float(z), loop, top, float(low))
-                     for f, z, low in zip(frequencies, zetas, floors)]).reshape(n, top)
-    quarter = keys // 4 if keys % 4 == 0 else None
+        return value, rate
+    cos_table, sin_table = tables
+    keys_hash = np.asarray(keys_hash, np.uint64)
+    salts = np.array([salt * 1000003 + k for k in range(1, top + 1)], np.uint64)
+    with np.errstate(over="ignore"):
+        h = _mix(keys_hash[None, :] ^ _mix(salts)[:, None])          # (top, n)
+    phase = (h >> np.uint64(11)).astype(np.float64) / float(1 << 53) * (2.0 * math.pi)
+    cos_phase, sin_phase = exact_cos_sin(phase)
+    amps = np.ascontiguousarray(amplitudes.T)                        # (top, n)
+    c_all, s_all = cos_phase * amps, sin_phase * amps
     j = np.arange(keys)
+    term = np.empty((n, keys))
+    other = np.empty((n, keys))
     for k in range(1, top + 1):
-        a = amps[:, k - 1]
-        if not a.any():
+        if not amps[k - 1].any():
             continue
-        phase = unit_hash(keys_hash, salt * 1000003 + k) * (2.0 * math.pi)
-        c = np.array([math.cos(x) for x in phase.tolist()]) * a
-        s = np.array([math.sin(x) for x in phase.tolist()]) * a
+        c, s = c_all[k - 1][:, None], s_all[k - 1][:, None]
         idx = (k * j) % keys
-        cos_kj = np.array([table[i] for i in idx.tolist()])
-        if quarter is not None:
-            sin_kj = np.array([table[(i - quarter) % keys] for i in idx.tolist()])
-        else:
-            sin_kj = np.array([math.sin(2.0 * math.pi * i / keys) for i in idx.tolist()])
-        out += c[:, None] * cos_kj[None, :]
-        out -= s[:, None] * sin_kj[None, :]
-    return out
+        cos_kj, sin_kj = cos_table[idx][None, :], sin_table[idx][None, :]
+        np.multiply(c, cos_kj, out=term)
+        value += term
+        np.multiply(s, sin_kj, out=term)
+        value -= term
+        np.multiply(c, sin_kj, out=term)
+        np.multiply(s, cos_kj, out=other)
+        term += other
+        term *= 2.0 * math.pi * k / loop
+        rate -= term
+    return value, rate
 
 
 @dataclass(frozen=True)
@@ -286,12 +335,13 @@ class Wind:
     loop: float
 
 
-def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
-                 place) -> np.ndarray:
-    """(B, keys + 1) local angles in degrees over one loop (the last key is the first)."""
+def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind, place):
+    """(B, keys + 1) local angles in degrees over one loop (the last key is the first), each
+    bone's about its own axis (up x wind, or the cross-wind axis on ``layout.cross``), and
+    (B, keys + 1) their rates in degrees per second."""
     keys = key_count(wind.loop)
     top = top_bin(wind.loop, keys)
-    table = cos_table(keys)
+    tables = trig_tables(keys)
     ratio = wind.speed / REFERENCE_SPEED
     lean = p.wind_lean * math.pow(ratio, p.wind_drag_exponent)
 
@@ -301,8 +351,9 @@ def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
 
     zetas = np.where(layout.is_trunk, DAMPING["trunk"], DAMPING["branch"])
     floors = np.where(layout.is_trunk, 0.0, TRUNK_BAND * layout.trunk_hz)
-    branch_sway = sway_signals(layout.frequency, zetas, floors, layout.branch_key, 2,
-                               wind.loop, keys, top, table)
+    amps = bin_amplitudes(layout.frequency, zetas, floors, wind.loop, top)
+    branch_sway, branch_rate = sway_signals(amps, layout.branch_key, 2, wind.loop, keys,
+                                            tables)
     falloff = np.array([math.pow(ORDER_FALLOFF, max(int(o) - 1, 0))
                         for o in layout.order.tolist()])
     amplitude = np.where(layout.is_trunk, sway("trunk"), sway("branch") * falloff)
@@ -313,20 +364,40 @@ def layer_angles(layout: Layout, p: TreeGrowthProperties, wind: Wind,
     along = (math.fsum(float(x) * d for x, d in zip(place, direction))
              / math.sqrt(math.fsum(d * d for d in direction)))
     lag_share = along / max(wind.speed, 1e-6) / wind.loop
-    gust = wind.gustiness * gust_envelope(keys, p.wind_gusts, lag_share, top)
+    gust, gust_rate = gust_envelope(keys, p.wind_gusts, lag_share, top, wind.loop)
+    gust, gust_rate = wind.gustiness * gust, wind.gustiness * gust_rate
     # The gust surges the lean (the trees bow as it passes); the sway keeps its size, so its
     # bands stay where the frequencies put them.
     turn = (branch_lean[:, None] * (1.0 + gust)[None, :]
             + amplitude[:, None] * branch_sway)
-    angles = layout.weight[:, None] * turn[layout.branch_of_bone]
+    turn_rate = branch_lean[:, None] * gust_rate[None, :] + amplitude[:, None] * branch_rate
+    weight = layout.weight[:, None]
+    angles = weight * turn[layout.branch_of_bone]
+    rates = weight * turn_rate[layout.branch_of_bone]
+    cross = np.flatnonzero(layout.cross)
+    if len(cross) and p.wind_cross > 0.0:
+        # Across the wind: the same spectrum on a sway of its own (another salt: out of step
+        # with the along-wind sway), no lean and no gust (both push along the wind).
+        # Only the branches that have cross bones (short ones have none).
+        rows, branch_of = np.unique(layout.branch_of_bone[cross], return_inverse=True)
+        cross_sway, cross_rate = sway_signals(amps[rows], layout.branch_key[rows], 4,
+                                              wind.loop, keys, tables)
+        size = (p.wind_cross * amplitude[rows])[:, None]
+        share = layout.cross_weight[cross][:, None]
+        angles[cross] = share * (size * cross_sway)[branch_of.reshape(-1)]
+        rates[cross] = share * (size * cross_rate)[branch_of.reshape(-1)]
     twigs = np.flatnonzero(layout.twig)
     if len(twigs):
-        twig_sway = sway_signals(np.full(len(twigs), TWIG_HZ),
-                                 np.full(len(twigs), DAMPING["twig"]),
-                                 np.full(len(twigs), TRUNK_BAND * layout.trunk_hz),
-                                 layout.bone_key[twigs], 3, wind.loop, keys, top, table)
+        # Every twig has the same spectrum: one row of amplitudes, repeated.
+        twig_amps = np.repeat(bin_amplitudes([TWIG_HZ], [DAMPING["twig"]],
+                                             [TRUNK_BAND * layout.trunk_hz], wind.loop, top),
+                              len(twigs), axis=0)
+        twig_sway, twig_rate = sway_signals(twig_amps, layout.bone_key[twigs], 3, wind.loop,
+                                            keys, tables)
         angles[twigs] += sway("twig") * twig_sway
-    return np.concatenate([angles, angles[:, :1]], axis=1)
+        rates[twigs] += sway("twig") * twig_rate
+    return (np.concatenate([angles, angles[:, :1]], axis=1),
+            np.concatenate([rates, rates[:, :1]], axis=1))
 
 
 _STEPS = 4096                    # the table of exact_cos_sin: 2 pi / 4096 apart
@@ -357,16 +428,31 @@ def half_angle_cos_sin(angles_deg: np.ndarray):
     return exact_cos_sin(angles_deg * (math.pi / 360.0))
 
 
+def cross_axis(axis: np.ndarray) -> np.ndarray:
+    """The cross-wind sway's axis in tree space: horizontal, downwind (``axis`` x up, with
+    ``axis`` = up x wind). Turning about it tips the up axis across the wind."""
+    a = np.asarray(axis, np.float64)
+    c = np.array([a[1], -a[0], 0.0])        # a x (0, 0, 1), without a BLAS call
+    return c / math.sqrt(float(c[0] * c[0] + c[1] * c[1]))
+
+
 def build_layered_wind(bones: Skeleton, nodes: Nodes, p: TreeGrowthProperties, name: str,
                        wind: Wind, axis: np.ndarray, local_axis: np.ndarray,
-                       place=(0.0, 0.0, 0.0)) -> WindKeys:
-    """The keys of one layered wind clip on ``bones``, the tree standing at ``place``."""
-    layout = layout_of(bones, nodes, place)
-    angles = layer_angles(layout, p, wind, place)
+                       place=(0.0, 0.0, 0.0), cross_local_axis: np.ndarray | None = None
+                       ) -> WindKeys:
+    """The keys of one layered wind clip on ``bones``, the tree standing at ``place``:
+    ``local_axis`` (B, 3) up x wind and ``cross_local_axis`` (B, 3) the cross-wind axis, in
+    each bone's rest space."""
+    layout = layout_of(bones, nodes, place, p.wind_cross > 0.0)
+    angles, rates = layer_angles(layout, p, wind, place)
+    axes = local_axis
+    if cross_local_axis is not None:
+        axes = np.where(layout.cross[:, None], cross_local_axis, local_axis)
     cos, sin = half_angle_cos_sin(angles)
     quats = np.empty(cos.shape + (4,))
     quats[..., 0] = cos
-    quats[..., 1:] = local_axis[:, None, :] * sin[..., None]
+    quats[..., 1:] = axes[:, None, :] * sin[..., None]
     keys = angles.shape[1]
     times = np.arange(keys) / (keys - 1) * wind.loop
-    return WindKeys(times=times, quaternions=quats, period=wind.loop, axis=axis, name=name)
+    return WindKeys(times=times, quaternions=quats, period=wind.loop, axis=axis, name=name,
+                    local_axes=axes, rates=rates * (math.pi / 180.0))

@@ -121,8 +121,9 @@ def build_wind(bones: Skeleton, p: TreeGrowthProperties, sway: Sway | None = Non
     local_axis = rest_space_axes(bones, axis)
     if p.wind_model == "layered":
         wind = layered_wind.Wind(speed=sway.speed, gustiness=sway.gustiness, loop=sway.loop)
+        cross = rest_space_axes(bones, layered_wind.cross_axis(axis))
         return layered_wind.build_layered_wind(bones, nodes, p, sway.name, wind, axis,
-                                               local_axis, place)
+                                               local_axis, place, cross)
     cos, sin = sway_half_angle_cos_sin(bones.iteration, p, sway)
     quats = np.empty(cos.shape + (4,))
     quats[..., 0] = cos
