@@ -63,6 +63,9 @@ RIG_SIZE = (420, 560)
 GUST_FRAME_SIZE = (640, 200)        # each row of the grove in a gust
 # The grove in a gust is tools/wind_plots.py's row (GUST_SPACING, GUST_GROVE), which plots it.
 WIND_TREE = "broadleaf"
+# The wind strip and the Calm / Storm rows show the chapter's sway (docs/index.md): the
+# presets' own layered wind has its plots in docs/wind.md.
+CHAPTER_WIND = dict(wind_model="chapter")
 RIG_TREE = "lab_tree"
 WIND_PHASES = (0.0, 0.25, 0.5, 0.75)
 GROW_PHASES = (0.2, 0.4, 0.6, 0.8, 1.0)         # of the Grow clip (0: a 1 mm seedling)
@@ -86,10 +89,10 @@ def fresh_scene(samples: int):
     return scene
 
 
-def grow(preset_id: str):
-    """The preset as Add Tree makes it, the scene's transparent bounces raised to what its
-    crown needs (what a user gets, docs/ui.md)."""
-    params = presets.load_preset(preset_id)
+def grow(preset_id: str, **changes):
+    """The preset as Add Tree makes it (with ``changes``), the scene's transparent bounces
+    raised to what its crown needs (what a user gets, docs/ui.md)."""
+    params = presets.load_preset(preset_id).replace(**changes)
     arm_ob, model = build.create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))
     render_settings.raise_transparent_bounces(
         bpy.context.scene, render_settings.transparent_bounces_needed(model))
@@ -214,7 +217,7 @@ def render_species_sheet(_preset_id: str, out: Path, tmp: Path, samples: int) ->
 
 def render_wind_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str:
     scene = fresh_scene(samples)
-    arm_ob, model = grow(preset_id)
+    arm_ob, model = grow(preset_id, **CHAPTER_WIND)
     period = model.params.wind_period
     fps = scene.render.fps / scene.render.fps_base
     loop = period * fps
@@ -238,9 +241,10 @@ def render_wind_strip(preset_id: str, out: Path, tmp: Path, samples: int) -> str
     return f"{target.name}: frames {frames} of a {loop:.0f}-frame loop ({period:g} s at {fps:g} fps)"
 
 
-def grow_clip_tree(preset_id: str, clips: str):
-    """The preset as Add Tree makes it, with the animation clips ``clips``."""
-    params = presets.load_preset(preset_id).replace(animation_clips=clips)
+def grow_clip_tree(preset_id: str, clips: str, **changes):
+    """The preset as Add Tree makes it, with the animation clips ``clips`` (and
+    ``changes``)."""
+    params = presets.load_preset(preset_id).replace(animation_clips=clips, **changes)
     arm_ob, model = build.create_tree(bpy.context, params, location=(0.0, 0.0, 0.0))
     render_settings.raise_transparent_bounces(
         bpy.context.scene, render_settings.transparent_bounces_needed(model))
@@ -271,7 +275,7 @@ def render_calm_storm(preset_id: str, out: Path, tmp: Path, samples: int) -> str
     of one sway - Storm's middle sway, its gust's peak - from the side across the wind, one
     camera for both rows, with the plumb line of the wind strip."""
     scene = fresh_scene(samples)
-    arm_ob, model = grow_clip_tree(preset_id, "calm,storm")
+    arm_ob, model = grow_clip_tree(preset_id, "calm,storm", **CHAPTER_WIND)
     fps = scene.render.fps / scene.render.fps_base
     rows = {}
     for clip in model.clips:

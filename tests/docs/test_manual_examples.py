@@ -745,7 +745,8 @@ from treegen_addon.blender import build, preview
 bpy.ops.wm.read_factory_settings(use_empty=True)
 treegen_addon.register()
 scene = bpy.context.scene
-arm, model = build.create_tree(bpy.context, presets.load_preset("broadleaf").replace(seed=1),
+arm, model = build.create_tree(bpy.context, presets.load_preset("broadleaf").replace(
+    seed=1, wind_model="chapter"),
                                location=(0.0, 0.0, 0.0))
 parts = build.tree_parts(arm)
 arm.data.pose_position = 'REST'
@@ -766,7 +767,8 @@ os._exit(0)
 
 
 def test_the_crowns_sway_in_the_wind_strip():
-    """index.md: the top fifth of the broadleaf (seed 1) moves a median LO-HI m downwind at
+    """index.md: the top fifth of the broadleaf (seed 1), in the chapter's wind, moves a
+    median LO-HI m downwind at
     frames FIRST-LAST, the furthest, and swings back to within about NEAR m of its rest pose
     at frame BACK."""
     m = re.search(r"at frames (\d+)-(\d+), the furthest, the top fifth of this (\d+) m tree "
