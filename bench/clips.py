@@ -35,7 +35,6 @@ from treegen_addon.core import build_tree
 from treegen_addon.core.clip_list import CLIPS, WIND_CLIPS
 from treegen_addon.core.motion.clips import build_clips
 from treegen_addon.core.params import TreeGrowthProperties
-from treegen_addon.core.motion.wind import rest_space_axes
 
 RUNS = 3
 
@@ -81,7 +80,7 @@ def measure(large: dict, seed: int = 1, out_dir: Path | None = None) -> dict:
                         arm_ob, bones.names, clip.times, clip.quaternions, fps=fps,
                         name="bench_clip", group_curves=group,
                         rotation=clip_tracks.WIND_ROTATION,
-                        axes=rest_space_axes(bones, clip.axis))
+                        axes=clip_tracks.wind_axes(bones, clip), rates=clip.rates)
                 else:
                     action = animation.write_scale_action(
                         arm_ob, bones.names, clip.times, clip.scales, fps=fps,
