@@ -33,16 +33,24 @@ Per branch, about the one axis up x wind:
 * Amplitudes: the trunk's and branches' sway grow as U, the twigs' as sqrt(U) (flutter
   depends only weakly on wind speed: Tadrist et al. 2018), so a storm moves the branches
   more than the twigs, and the lean (U^1.3 by default) outgrows the sway.
+* Across the wind: a second sway per branch from the same spectrum, out of step with the
+  first (other phases), ``wind_cross`` times its size, no lean and no gust, about the
+  horizontal downwind axis. One curve a bone turns it about one axis, so every other bone of
+  a branch carries it (``layout_of``) and the branch's tip traces an ellipse.
 * ``gust(t)``: ``wind_gusts`` crests a loop, each a fast rise and a slow fall (three terms of
   a sawtooth's series, smoothed), mean 0 so the mean pose is the lean; it travels downwind
   at the wind speed, in world space: a tree d metres further downwind meets it d / U later.
   G is the clip's gustiness. The gust surges the lean (the trees bow one after another);
   the sway keeps its size.
 
+Each key comes with its exact rate (the derivative of the same sums), which the Bezier
+handles carry (blender/animation.py), so 12 keys a second suffice for a 4 Hz band.
+
 Numbers are computed so the keys are the same bit for bit wherever they are built: the
-trigonometry with libm (``math``) per spectral bin and per key, or from a libm table and
-elementwise arithmetic (``exact_cos_sin``; numpy's own differs between builds), and the sums
-as elementwise numpy additions in a fixed order.
+trigonometry from libm tables (``math``) or a libm table and elementwise arithmetic
+(``exact_cos_sin``; numpy's own sin, cos and pow differ between builds), and the sums as
+elementwise numpy operations in a fixed order (never a matrix product: BLAS rounds as its
+build likes). Whole rows of bones at a time: a Regenerate waits for this.
 """
 
 from __future__ import annotations
@@ -65,9 +73,9 @@ TWIG_HZ = 3.2                   # the twig layer at the ends of chains
 BONE_TOP_HZ = 4.0               # the highest frequency bone keys carry
 KEYS_PER_CYCLE = 3              # at BONE_TOP_HZ: 12 keys a second (a key every other frame
                                 # at 24 fps). Each key carries its exact slope (the Bezier
-                                # handles), so the cubic between keys follows a 4 Hz line
-                                # within 5% and the 3.2 Hz twig layer within 2%; 24 keys a
-                                # second cost twice the keys for nothing the eye sees
+                                # handles), so the cubic between two keys stays within 2% of
+                                # a bone's RMS sway of the band-limited signal (docs/wind.md);
+                                # 24 keys a second cost twice the keys for nothing visible
 MAX_KEYS = 2400                 # a longer loop is keyed more sparsely (and its top lower)
 DAMPING = {"trunk": 0.12, "branch": 0.15, "twig": 0.25}   # damping ratios (>= 0.08: Moore
                                                           # & Maguire 2004)
