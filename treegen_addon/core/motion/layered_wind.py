@@ -291,46 +291,64 @@ def bin_amplitudes(frequencies, zetas, floors, loop: float, top: int) -> np.ndar
     return np.sqrt(power * scale[:, None])
 
 
+def exact_matmul(a: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``a`` (n, m) @ ``t`` (m, K), ``t``'s entries within [-1, 1], to about 1e-14 of each
+    row's size and the same bits from every BLAS: a matrix product sums in whatever order
+    and with whatever fused multiply-adds its build likes, which only matters when a sum
+    rounds. So each row of ``a`` is scaled by a power of two (exact) to entries below
+    2^-L (2^L >= m, so every partial sum stays below 1), both factors are split into a
+    high part on a grid of 2^-b (of their scale) and a low part on a grid of 2^-2b, with 2b
+    + L <= 53: every product and partial sum of hi @ hi, hi @ lo and lo @ hi is then a
+    float64 exactly, whatever the order. The three are added elementwise, in a fixed order
+    (lo @ lo, below 2^-2b, is dropped)."""
+    n, m = a.shape
+    if n == 0 or m == 0:
+        return np.zeros((n, t.shape[1]))
+    bits = max(1, (m - 1).bit_length())                  # 2^bits >= m
+    grid = (53 - bits) // 2
+    peak = np.abs(a).max(axis=1)
+    exponent = np.array([math.frexp(x)[1] for x in peak.tolist()], np.int64) + bits
+    a = np.ldexp(a, -exponent[:, None])                  # |a| < 2^-bits, exactly scaled
+
+    def split(x, top):
+        """x = hi + lo + (below 2^-(top + grid)), hi on 2^-top, lo on 2^-(top + grid)."""
+        hi = np.ldexp(np.round(np.ldexp(x, top)), -top)
+        lo = np.ldexp(np.round(np.ldexp(x - hi, top + grid)), -(top + grid))
+        return hi, lo
+
+    a_hi, a_lo = split(a, grid + bits)
+    t_hi, t_lo = split(np.asarray(t, np.float64), grid)
+    out = a_hi @ t_hi + (a_hi @ t_lo + a_lo @ t_hi)
+    return np.ldexp(out, exponent[:, None])
+
+
 def sway_signals(amplitudes: np.ndarray, keys_hash, salt: int, loop: float, keys: int,
                  tables):
     """(n, keys) unit-RMS looping sways with bin amplitudes ``amplitudes`` (n, top), phases
     drawn from ``keys_hash`` (n,) uint64 and ``salt``, and (n, keys) their rates per second:
     sum over bins of a_k cos(2 pi k j / keys + phi_k) = c_k cos_kj - s_k sin_kj, with c_k =
-    a_k cos phi_k and s_k = a_k sin phi_k, and its derivative -w_k (c_k sin_kj + s_k cos_kj).
-    Whole rows at a time, bin after bin, in place (elementwise sums in a fixed order; a
-    matrix product would round differently from one BLAS to another)."""
+    a_k cos phi_k and s_k = a_k sin phi_k, and its derivative -w_k (c_k sin_kj + s_k cos_kj):
+    two matrix products over the bins that carry any sway, made exact (exact_matmul)."""
     n, top = amplitudes.shape
-    value = np.zeros((n, keys))
-    rate = np.zeros((n, keys))
     if n == 0:
-        return value, rate
+        return np.zeros((n, keys)), np.zeros((n, keys))
     cos_table, sin_table = tables
     keys_hash = np.asarray(keys_hash, np.uint64)
-    salts = np.array([salt * 1000003 + k for k in range(1, top + 1)], np.uint64)
+    used = np.flatnonzero(amplitudes.any(axis=0)) + 1          # the bins k that sway
+    salts = np.array([salt * 1000003 + k for k in used.tolist()], np.uint64)
     with np.errstate(over="ignore"):
-        h = _mix(keys_hash[None, :] ^ _mix(salts)[:, None])          # (top, n)
+        h = _mix(keys_hash[:, None] ^ _mix(salts)[None, :])        # (n, bins)
     phase = (h >> np.uint64(11)).astype(np.float64) / float(1 << 53) * (2.0 * math.pi)
     cos_phase, sin_phase = exact_cos_sin(phase)
-    amps = np.ascontiguousarray(amplitudes.T)                        # (top, n)
-    c_all, s_all = cos_phase * amps, sin_phase * amps
-    j = np.arange(keys)
-    term = np.empty((n, keys))
-    other = np.empty((n, keys))
-    for k in range(1, top + 1):
-        if not amps[k - 1].any():
-            continue
-        c, s = c_all[k - 1][:, None], s_all[k - 1][:, None]
-        idx = (k * j) % keys
-        cos_kj, sin_kj = cos_table[idx][None, :], sin_table[idx][None, :]
-        np.multiply(c, cos_kj, out=term)
-        value += term
-        np.multiply(s, sin_kj, out=term)
-        value -= term
-        np.multiply(c, sin_kj, out=term)
-        np.multiply(s, cos_kj, out=other)
-        term += other
-        term *= 2.0 * math.pi * k / loop
-        rate -= term
+    amps = amplitudes[:, used - 1]
+    c, s = cos_phase * amps, sin_phase * amps
+    idx = (used[:, None] * np.arange(keys)[None, :]) % keys
+    cos_kj, sin_kj = cos_table[idx], sin_table[idx]               # (bins, keys)
+    w = (2.0 * math.pi / loop) * used.astype(np.float64)
+    value = exact_matmul(np.concatenate([c, s], axis=1),
+                         np.concatenate([cos_kj, -sin_kj], axis=0))
+    rate = exact_matmul(np.concatenate([c * w, s * w], axis=1),
+                        np.concatenate([-sin_kj, -cos_kj], axis=0))
     return value, rate
 
 
