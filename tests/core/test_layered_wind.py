@@ -341,3 +341,30 @@ def test_exact_cos_sin_is_libms_within_a_few_ulps():
     want_c = np.array([math.cos(v) for v in x])
     want_s = np.array([math.sin(v) for v in x])
     assert np.abs(c - want_c).max() < 1e-15 and np.abs(s - want_s).max() < 1e-15   # ~4 ulp
+
+
+def test_the_sways_matrix_products_do_not_depend_on_the_summation_order():
+    """exact_matmul gives the same bits whatever order (and whichever code) sums its
+    products: numpy's BLAS, einsum's own loops, and a plain sum in reversed order over a
+    shuffled inner axis - and stays within 1e-13 of each row's size of the exactly rounded
+    product."""
+    from treegen_addon.core.motion.layered_wind import exact_matmul
+    rng = np.random.default_rng(7)
+    for n, m, k in ((40, 62, 120), (9, 1600, 33), (3, 1, 5)):
+        a = rng.normal(size=(n, m)) * np.exp(3.0 * rng.normal(size=(n, 1)))
+        t = np.cos(rng.uniform(0.0, 2.0 * math.pi, size=(m, k)))
+        want = exact_matmul(a, t)
+        order = rng.permutation(m)
+
+        def backwards(x, y):
+            out = np.zeros((x.shape[0], y.shape[1]))
+            for i in order[::-1]:
+                out += x[:, i:i + 1] * y[i:i + 1, :]
+            return out
+
+        assert np.array_equal(exact_matmul(a, t, lambda x, y: np.einsum("ij,jk->ik", x, y)),
+                              want)
+        assert np.array_equal(exact_matmul(a, t, backwards), want)
+        exact = np.array([[math.fsum(a[i] * t[:, j]) for j in range(k)] for i in range(n)])
+        size = np.abs(a).sum(axis=1, keepdims=True)
+        assert (np.abs(want - exact) <= 1e-13 * size).all()

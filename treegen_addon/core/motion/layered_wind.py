@@ -142,11 +142,12 @@ def unit_hash(keys: np.ndarray, salt: int) -> np.ndarray:
 def carried_length(bones: Skeleton) -> np.ndarray:
     """(B,) the summed length of each bone and every bone it carries (parents precede
     their children, so one backward pass adds each bone into its parent)."""
-    carried = np.linalg.norm(bones.tail - bones.head, axis=1)
-    for b in range(len(bones) - 1, -1, -1):
-        if bones.parent[b] >= 0:
-            carried[bones.parent[b]] += carried[b]
-    return carried
+    carried = np.linalg.norm(bones.tail - bones.head, axis=1).tolist()
+    parent = bones.parent.tolist()          # lists: numpy's scalar indexing is 10x slower
+    for b in range(len(parent) - 1, -1, -1):
+        if parent[b] >= 0:
+            carried[parent[b]] += carried[b]
+    return np.array(carried)
 
 
 def trunk_frequency(bones: Skeleton, nodes: Nodes) -> float:
@@ -170,17 +171,19 @@ def layout_of(bones: Skeleton, nodes: Nodes, place, cross_wind: bool = True) -> 
     length = np.maximum(np.linalg.norm(bones.tail - bones.head, axis=1), 1e-9)
     total = np.zeros(len(branches))
     np.add.at(total, branch_of_bone, length)
-    base = np.full(len(branches), -1)
-    for b in range(len(bones) - 1, -1, -1):        # the first bone of each branch
-        base[branch_of_bone[b]] = b
+    # Python lists in the loops over bones: numpy's scalar indexing is 10x slower.
+    parents = bones.parent.tolist()
+    _, base = np.unique(branch_of_bone, return_index=True)      # each branch's first bone
     is_trunk = nodes.order[bones.node[base]] == 0
     # The trunk, forks and all, bends as one: its share per bone is the bone's length over
     # the longest trunk path, so no fork doubles the trunk's turn.
     on_trunk = is_trunk[branch_of_bone]
-    reach = length.copy()
-    for b in range(len(bones)):
-        if bones.parent[b] >= 0 and on_trunk[b]:
-            reach[b] += reach[bones.parent[b]]
+    trunk_list = on_trunk.tolist()
+    reach_list = length.tolist()
+    for b, parent in enumerate(parents):
+        if parent >= 0 and trunk_list[b]:
+            reach_list[b] += reach_list[parent]
+    reach = np.array(reach_list)
     weight = np.where(on_trunk, length / float(reach[on_trunk].max()),
                       length / total[branch_of_bone])
     has_child = np.zeros(len(bones), bool)
@@ -191,12 +194,12 @@ def layout_of(bones: Skeleton, nodes: Nodes, place, cross_wind: bool = True) -> 
     # along the wind (they carry the twig layer). Each set takes the whole branch's turn of
     # its kind, shared by length, so the branch bends as far along the wind as before.
     group = np.where(on_trunk, len(branches), branch_of_bone)
-    step = np.zeros(len(bones), np.int64)
-    for b in range(len(bones)):
-        parent = bones.parent[b]
-        if parent >= 0 and group[parent] == group[b]:
+    group_list = group.tolist()
+    step = [0] * len(parents)
+    for b, parent in enumerate(parents):
+        if parent >= 0 and group_list[parent] == group_list[b]:
             step[b] = step[parent] + 1
-    cross = (step % 2 == 1) & has_child & cross_wind
+    cross = (np.array(step, np.int64) % 2 == 1) & has_child & cross_wind
     whole = np.zeros(len(branches) + 1)
     along_sum = np.zeros(len(branches) + 1)
     cross_sum = np.zeros(len(branches) + 1)
@@ -281,7 +284,10 @@ def bin_amplitudes(frequencies, zetas, floors, loop: float, top: int) -> np.ndar
     r = bins / f
     empty = (r < HIGH_PASS) | (bins < np.asarray(floors, np.float64)[:, None])
     r = np.where(empty, 1.0, r)
-    slope = np.array([math.pow(x, SPECTRUM_SLOPE) for x in r.ravel().tolist()]).reshape(r.shape)
+    # r^(-5/3) = (k / loop)^(-5/3) f^(5/3): libm's pow once a bin and once a row.
+    per_bin = np.array([math.pow(x, SPECTRUM_SLOPE) for x in bins[0].tolist()])
+    per_row = np.array([math.pow(x, -SPECTRUM_SLOPE) for x in f[:, 0].tolist()])
+    slope = per_row[:, None] * per_bin[None, :]
     detune = 1.0 - r * r
     damp = 2.0 * zeta * r
     power = np.where(empty, 0.0, slope / (detune * detune + damp * damp))
@@ -291,7 +297,7 @@ def bin_amplitudes(frequencies, zetas, floors, loop: float, top: int) -> np.ndar
     return np.sqrt(power * scale[:, None])
 
 
-def exact_matmul(a: np.ndarray, t: np.ndarray) -> np.ndarray:
+def exact_matmul(a: np.ndarray, t: np.ndarray, product=np.matmul) -> np.ndarray:
     """``a`` (n, m) @ ``t`` (m, K), ``t``'s entries within [-1, 1], to about 1e-14 of each
     row's size and the same bits from every BLAS: a matrix product sums in whatever order
     and with whatever fused multiply-adds its build likes, which only matters when a sum
@@ -300,7 +306,8 @@ def exact_matmul(a: np.ndarray, t: np.ndarray) -> np.ndarray:
     high part on a grid of 2^-b (of their scale) and a low part on a grid of 2^-2b, with 2b
     + L <= 53: every product and partial sum of hi @ hi, hi @ lo and lo @ hi is then a
     float64 exactly, whatever the order. The three are added elementwise, in a fixed order
-    (lo @ lo, below 2^-2b, is dropped)."""
+    (lo @ lo, below 2^-2b, is dropped). ``product``: the matrix product used (a test
+    swaps in other summation orders)."""
     n, m = a.shape
     if n == 0 or m == 0:
         return np.zeros((n, t.shape[1]))
@@ -308,18 +315,21 @@ def exact_matmul(a: np.ndarray, t: np.ndarray) -> np.ndarray:
     grid = (53 - bits) // 2
     peak = np.abs(a).max(axis=1)
     exponent = np.array([math.frexp(x)[1] for x in peak.tolist()], np.int64) + bits
-    a = np.ldexp(a, -exponent[:, None])                  # |a| < 2^-bits, exactly scaled
+    # Multiplying by a power of two is exact (and far quicker than np.ldexp).
+    down = np.ldexp(1.0, -exponent)[:, None]
+    a = a * down                                         # |a| < 2^-bits
 
     def split(x, top):
         """x = hi + lo + (below 2^-(top + grid)), hi on 2^-top, lo on 2^-(top + grid)."""
-        hi = np.ldexp(np.round(np.ldexp(x, top)), -top)
-        lo = np.ldexp(np.round(np.ldexp(x - hi, top + grid)), -(top + grid))
+        up, fine = 2.0 ** top, 2.0 ** (top + grid)
+        hi = np.round(x * up) / up
+        lo = np.round((x - hi) * fine) / fine
         return hi, lo
 
     a_hi, a_lo = split(a, grid + bits)
     t_hi, t_lo = split(np.asarray(t, np.float64), grid)
-    out = a_hi @ t_hi + (a_hi @ t_lo + a_lo @ t_hi)
-    return np.ldexp(out, exponent[:, None])
+    out = product(a_hi, t_hi) + (product(a_hi, t_lo) + product(a_lo, t_hi))
+    return out / down
 
 
 def sway_signals(amplitudes: np.ndarray, keys_hash, salt: int, loop: float, keys: int,
