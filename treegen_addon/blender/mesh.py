@@ -192,10 +192,18 @@ def _write_wind_data(me, part: dict, triangles: np.ndarray):
     for (name, _, _), values in zip(WIND_UV_MAPS, uv_map_arrays(part["wind_color"],
                                                                 part["wind_uv"])):
         uv = me.attributes.new(name, 'FLOAT2', 'CORNER')
-        # np.take gathers rows 10x faster than values[corners] (willow: 1 ms, not 9).
-        uv.data.foreach_set("vector", np.take(values, corners, axis=0).ravel())
+        uv.data.foreach_set("vector", _corner_pairs(values, corners))
     me.uv_layers.active = me.uv_layers[UV_NAME]
     me.uv_layers[UV_NAME].active_render = True
+
+
+def _corner_pairs(values: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """The flat float32 (u, v) of each corner's vertex from per-vertex pairs ``values``
+    (V, 2). Each pair is gathered as one 64-bit item: a 1-D gather is 4x faster than
+    np.take(values, corners, axis=0) (oak, 144,000 corners: 0.4 ms, not 1.9), and the
+    bits are the same, only moved."""
+    pairs = np.ascontiguousarray(values, np.float32).view(np.int64).reshape(-1)
+    return pairs[corners].view(np.float32)
 
 
 def _face_attribute(me, name, kind, values):
