@@ -200,13 +200,19 @@ class Shape:
 def turn_toward(direction: tuple, target: tuple, angle_deg: float) -> tuple:
     """Rotate the unit ``direction`` toward the unit ``target`` by ``angle_deg``, no further
     than reaching it."""
-    axis = vec3.cross(direction, target)
-    n = math.sqrt(vec3.dot(axis, axis))
+    # vec3's cross, dot, scale and rotate spelt out (the same operations in the same order,
+    # so the same bits): gravity calls this for every continuation.
+    d0, d1, d2 = direction
+    t0, t1, t2 = target
+    a0, a1, a2 = d1 * t2 - d2 * t1, d2 * t0 - d0 * t2, d0 * t1 - d1 * t0
+    n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     if n < 1e-12 or angle_deg <= 0.0:
         return direction   # already there (or exactly opposite: no preferred side)
-    between = math.degrees(math.acos(max(-1.0, min(1.0, vec3.dot(direction, target)))))
-    return vec3.normalize(vec3.rotate(direction, vec3.scale(axis, 1.0 / n),
-                                      min(angle_deg, between)))
+    between = math.degrees(math.acos(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))))
+    s = 1.0 / n
+    t = math.radians(min(angle_deg, between))
+    return vec3.normalize(vec3.rotate_cs(direction, (a0 * s, a1 * s, a2 * s),
+                                         math.cos(t), math.sin(t)))
 
 
 def _trunk_heights(p: TreeGrowthProperties, step: tuple) -> tuple[float, float]:

@@ -23,7 +23,7 @@ import numpy as np
 from ..model import BEGIN, END, FROND, SEGMENT, Branches, Nodes, nearest_marked_ancestor
 from ..numbers import number_text
 from ..params import TreeGrowthProperties
-from ..vec3 import add as _add, cross as _cross, normalize as _normalize, rotate as _rotate
+from ..vec3 import add as _add, cross as _cross, normalize as _normalize
 from ..vec3 import rotate_cs as _rotate_cs
 from ..vec3 import scale as _scale
 from .shape import BranchState, Shape
@@ -87,7 +87,8 @@ class _Grower:
             azimuth, polar = abs(azimuth), turn + polar
         normal = self.dir[uid]
         right = self.right[uid]
-        d = _rotate(normal, right, azimuth)
+        t = math.radians(azimuth)   # vec3.rotate, inlined: growth's hot path
+        d = _rotate_cs(normal, right, math.cos(t), math.sin(t))
         t = math.radians(polar)   # both turns about the normal share its cosine and sine
         c, s = math.cos(t), math.sin(t)
         d0, d1, d2 = _rotate_cs(d, normal, c, s)
@@ -190,8 +191,10 @@ class _Grower:
             if new_count > 1 and draw() * 100.0 < p.split_end_chance and not straight:
                 ends = True
         step = branch.step
+        # New branches need room to start four steps thinner than this node.
+        room = _can_step(dims, step, BRANCH_STEP_SCALE)
         limbs = self.shape.trunk_fork(branch.order, iteration)
-        if not (limbs and iteration < branch.end and _can_step(dims, step, BRANCH_STEP_SCALE)):
+        if not (limbs and iteration < branch.end and room):
             limbs = 0
         elif limbs:
             ends = True                                 # the trunk ends in its limbs
@@ -208,17 +211,18 @@ class _Grower:
         if self.rng.random() * 100.0 < p.segment_deviation_chance and not straight:
             self.deviate(child, p.segment_deviation_min_cone, p.segment_deviation_max_cone,
                          p.segment_deviation_rotate)
-            d = self.dir[child]
-            d = _add(d, _scale(direction, p.segdev_parent_weight))
-            d = _add(d, _scale(self.growth_dir, p.segdev_growth_dir_weight))
-            self.dir[child] = _normalize(d)
+            # d + parent x w1 + growth x w2, vec3's add and scale spelt out (same order).
+            d0, d1, d2 = self.dir[child]
+            w1, w2 = p.segdev_parent_weight, p.segdev_growth_dir_weight
+            g0, g1, g2 = self.growth_dir
+            self.dir[child] = _normalize(((d0 + dx * w1) + g0 * w2, (d1 + dy * w1) + g1 * w2,
+                                          (d2 + dz * w1) + g2 * w2))
             # The weights move the direction; keep right orthogonal to it (the seed leaves
             # it as it was, which tilts the next ring - see docs/algorithm.md).
             self.right[child] = _orthonormal_right(self.dir[child], self.right[child])
         if self.shape.gravity:
             self.droop(child, branch.order, dims[2])
-        # New branches need room to start four steps thinner than this node.
-        if not _can_step(dims, step, BRANCH_STEP_SCALE):
+        if not room:
             new_count = 1
         if limbs:
             return child, limbs, ends, LIMBS
