@@ -378,10 +378,23 @@ def _place_fronds(fronds: FrondBlocks, vstart, fstart, positions, triangles, cor
     uids = fronds.uids
     if len(uids) == 0:
         return
-    nv, nt = fronds.verts, len(fronds.triangles)
-    positions[vstart[uids][:, None] + np.arange(nv)] = fronds.positions
-    fidx = fstart[uids][:, None] + np.arange(nt)
-    triangles[fidx] = vstart[uids][:, None, None] + fronds.triangles[None]
-    corner_uv[fidx] = fronds.uv
+    nt = len(fronds.triangles)
+    _copy_blocks(positions, vstart[uids], fronds.positions)
+    _copy_blocks(triangles, fstart[uids],
+                 vstart[uids][:, None, None].astype(np.int32) + fronds.triangles[None])
+    _copy_blocks(corner_uv, fstart[uids], np.broadcast_to(fronds.uv, (len(uids), nt, 3, 2)))
     if fronds.bark.any():
+        fidx = fstart[uids][:, None] + np.arange(nt)
         leaf_face[fidx[:, fronds.bark]] = False
+
+
+def _copy_blocks(dest: np.ndarray, starts: np.ndarray, blocks: np.ndarray):
+    """``dest[starts[i]:starts[i] + k] = blocks[i]`` for blocks of k rows each. A branch's
+    fronds lie one after another in the mesh, so the blocks are copied a run of them at a
+    time, as slices: a fancy index over every row costs several times as much (aspen's
+    fronds, 3 ms)."""
+    n, k = blocks.shape[:2]
+    breaks = (np.flatnonzero(np.diff(starts) != k) + 1).tolist()
+    for first, stop in zip([0] + breaks, breaks + [n]):
+        at = int(starts[first])
+        dest[at:at + (stop - first) * k] = blocks[first:stop].reshape((-1,) + blocks.shape[2:])
