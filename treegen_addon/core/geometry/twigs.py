@@ -29,6 +29,7 @@ so the mesh is bit-identical on every numpy build (as core/geometry/mesh.py).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -161,32 +162,40 @@ def _leaves(uids, point, tangent, right, ortho, p, layout, card):
     leaf_size = (p.twig_leaf_size * p.leaf_scale) * scale[:, None]
     lean = math.radians(p.twig_leaf_angle)
     places = _leaf_places(p)
-    leaves = np.empty((n, p.twig_leaves, leaf_v, 3))
-    for i, t in enumerate(places):
-        along = tangent(t)
-        turn = _turn_table(i)[turn0]                       # (n, 2): cos, sin
-        side = _unit(right * turn[:, 0:1] + ortho * turn[:, 1:2], right)
-        last = i == len(places) - 1
-        c, s = (1.0, 0.0) if last else (math.cos(lean), math.sin(lean))
-        leaf_axis = _unit(along * c + side * s, along)
-        face = SKY + (side * LEVEL) * SIDE_TURN
-        face = face - leaf_axis * rows.dot(face, leaf_axis)[:, None]
-        face = _unit(face, side)
-        leaf_right = _unit(rows.cross(face, leaf_axis), right)
-        across = (leaf_size / 2.0 * layout.side[:leaf_v])[:, :, None]
-        up = (leaf_size * layout.up[:leaf_v])[:, :, None]
-        leaves[:, i] = (point(t)[:, None, :] + leaf_right[:, None, :] * across
-                        + leaf_axis[:, None, :] * up)
+    # All of a twig's leaves at once, leaf by leaf along the first axis (L, n, ...): the
+    # arrays are small, so numpy's cost is per call, and one pass instead of one a leaf
+    # (oak: 4 leaves a twig) costs a fraction. The same operations on the same values.
+    t = places[:, None, None]
+    along = tangent(t)
+    turn = np.stack([_turn_table(i)[turn0] for i in range(len(places))])   # cos, sin
+    side = _unit(right * turn[..., 0:1] + ortho * turn[..., 1:2], right)
+    last = np.arange(len(places)) == len(places) - 1   # the tip's leaf points on, unleaned
+    c = np.where(last, 1.0, math.cos(lean))[:, None, None]
+    s = np.where(last, 0.0, math.sin(lean))[:, None, None]
+    leaf_axis = _unit(along * c + side * s, along)
+    face = SKY + (side * LEVEL) * SIDE_TURN
+    face = face - leaf_axis * rows.dot(face, leaf_axis)[..., None]
+    face = _unit(face, side)
+    leaf_right = _unit(rows.cross(face, leaf_axis), right)
+    across = (leaf_size / 2.0 * layout.side[:leaf_v])[:, :, None]
+    up = (leaf_size * layout.up[:leaf_v])[:, :, None]
+    leaves = (point(t)[:, :, None, :] + leaf_right[:, :, None, :] * across
+              + leaf_axis[:, :, None, :] * up)                  # (L, n, k, 3)
+    leaves = leaves.transpose(1, 0, 2, 3)
     tris = np.concatenate([layout.tris[:leaf_t] + TWIG_VERTS + i * leaf_v
                            for i in range(p.twig_leaves)])
     uv = np.tile(layout.uv[layout.tris[:leaf_t]], (p.twig_leaves, 1, 1))
     return leaves.reshape(n, -1, 3), tris, uv
 
 
+@functools.lru_cache(maxsize=None)
 def _turn_table(i: int) -> np.ndarray:
-    """(TURNS, 2) cos and sin of leaf i's turn around its twig for each first-leaf step."""
+    """(TURNS, 2) cos and sin of leaf i's turn around its twig for each first-leaf step
+    (made once a session: the same for every tree; read-only, as it is shared)."""
     a = [2.0 * math.pi * k / TURNS + i * GOLDEN_ANGLE for k in range(TURNS)]
-    return np.array([[math.cos(x), math.sin(x)] for x in a])
+    table = np.array([[math.cos(x), math.sin(x)] for x in a])
+    table.flags.writeable = False
+    return table
 
 
 def _tube_faces(p: TreeGrowthProperties, v_node: np.ndarray):
