@@ -286,7 +286,8 @@ class _Grower:
         p = self.p
         if not p.include_fronds or iteration < p.min_frond_create_iteration:
             return
-        if not (self.chance(p.frond_create_chance) or continuation_ends):
+        # self.chance, inlined (growth's hot path): the draw is made either way.
+        if not (self.rng.random() * 100.0 < p.frond_create_chance or continuation_ends):
             return
         if not continuation_ends and not self.shape.frond_near_tip(branch, iteration):
             return
