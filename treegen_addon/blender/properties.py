@@ -80,9 +80,10 @@ def parameter_annotations(update=None) -> dict:
 
 def params_from(holder) -> TreeGrowthProperties:
     """Read the parameters from an operator or a PropertyGroup carrying the annotations."""
+    source = _direct(holder)
     values = {}
     for f in field_infos():
-        value = getattr(holder, f.name)
+        value = getattr(source, f.name)
         if field_kind(f) == "vector":
             value = tuple(float(c) for c in value)
         values[f.name] = value
@@ -91,9 +92,18 @@ def params_from(holder) -> TreeGrowthProperties:
 
 def params_into(holder, params: TreeGrowthProperties):
     """Write all parameters; TreeGen's own writes are not edits (see updates_muted)."""
+    target = _direct(holder)
     with updates_muted():
         for f in dataclasses.fields(params):
-            setattr(holder, f.name, getattr(params, f.name))
+            setattr(target, f.name, getattr(params, f.name))
+
+
+def _direct(holder):
+    """What holds ``holder``'s property values: an operator's properties struct (its own
+    attribute reads and writes go through bpy's Operator.__getattribute__ and __setattr__,
+    which look each name up among its properties in Python, ~5 us a parameter: about 1 ms
+    of every Add Tree), else the holder itself. The same values either way."""
+    return holder.properties if isinstance(holder, bpy.types.Operator) else holder
 
 
 # A parameter edit on a tree's PropertyGroup calls ``_listener(settings, context, name)``
