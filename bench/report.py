@@ -37,11 +37,11 @@ COUNT_KEYS = ("nodes", "branches", "bones", "fronds", "vertices", "triangles")
 RATIOS = ("ratio", "blender_ratio", "ratio_angle", "ratio_route")
 # Targets on bpy 5.0.1, 2 cores: (workload, name, stage or "ratio", limit).
 TARGETS = [
-    ("W-default", "operator median <= 20 ms", "op_total", 0.020),
+    ("W-default", "operator median <= 15 ms", "op_total", 0.015),
     ("W-large", "operator median <= 0.8 s", "op_total", 0.8),
     ("W-large", "core median <= 0.3 s", "core_total", 0.3),
     ("W-large", "one wind frame median <= 25 ms", "wind_frame", 0.025),
-    ("W-large", "glb export median <= 3 s", "export_glb", 3.0),
+    ("W-large", "glb export median <= 2.5 s", "export_glb", 2.5),
     ("W-large", "operator within 1.5x of the floor", "ratio", 1.5),
     ("W-huge", "operator <= 200 s", "op_total", 200.0),
 ]
