@@ -63,8 +63,8 @@ RIG_SIZE = (420, 560)
 GUST_FRAME_SIZE = (640, 200)        # each row of the grove in a gust
 # The grove in a gust is tools/wind_plots.py's row (GUST_SPACING, GUST_GROVE), which plots it.
 WIND_TREE = "broadleaf"
-# The wind strip and the Calm / Storm rows show the chapter's sway (docs/index.md): the
-# presets' own layered wind has its plots in docs/wind.md.
+# The wind strip and the Calm / Storm rows show the chapter's sway (docs/index.md), the
+# presets' own, asked for by name; the layered wind has its plots in docs/wind.md.
 CHAPTER_WIND = dict(wind_model="chapter")
 RIG_TREE = "lab_tree"
 WIND_PHASES = (0.0, 0.25, 0.5, 0.75)
