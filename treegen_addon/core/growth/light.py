@@ -22,9 +22,9 @@ and a bud's sky light is the standard overcast sky (CIE: a patch at zenith angle
 (1 + 2 cos theta) / 3 as bright as the zenith) seen through it, in SKY_DIRECTIONS (the
 zenith and two rings of eight, weighted by the sky's brightness times each band's solid
 angle): along each direction the ray's cells are read every cell length out to a reach,
-their covers times an opacity summed, and the direction passes max(1 - sum, 0) of its
-light (an obstacle's cell passes none). Sums run in a fixed order over plain products, so
-this too is the same on every numpy build.
+each hides min(opacity x its covers, 1) of what reaches it (an obstacle's cell all of it),
+and the direction passes the product of what its cells let through. Products and sums run
+in a fixed order, so this too is the same on every numpy build.
 
 The grid covers what can grow (the trees' reach) and never holds more than MAX_CELLS
 cells: a finer cell size than that allows is coarsened, and the cell size used is reported.
