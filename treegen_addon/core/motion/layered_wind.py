@@ -314,7 +314,7 @@ def exact_matmul(a: np.ndarray, t: np.ndarray, product=np.matmul) -> np.ndarray:
     bits = max(1, (m - 1).bit_length())                  # 2^bits >= m
     grid = (53 - bits) // 2
     peak = np.abs(a).max(axis=1)
-    exponent = np.array([math.frexp(x)[1] for x in peak.tolist()], np.int64) + bits
+    exponent = np.frexp(peak)[1].astype(np.int64) + bits     # exact, as math.frexp
     # Multiplying by a power of two is exact (and far quicker than np.ldexp).
     down = np.ldexp(1.0, -exponent)[:, None]
     a = a * down                                         # |a| < 2^-bits
@@ -345,7 +345,7 @@ def sway_signals(amplitudes: np.ndarray, keys_hash, salt: int, loop: float, keys
     cos_table, sin_table = tables
     keys_hash = np.asarray(keys_hash, np.uint64)
     used = np.flatnonzero(amplitudes.any(axis=0)) + 1          # the bins k that sway
-    salts = np.array([salt * 1000003 + k for k in used.tolist()], np.uint64)
+    salts = np.uint64(salt * 1000003) + used.astype(np.uint64)
     with np.errstate(over="ignore"):
         h = _mix(keys_hash[:, None] ^ _mix(salts)[None, :])        # (n, bins)
     phase = (h >> np.uint64(11)).astype(np.float64) / float(1 << 53) * (2.0 * math.pi)
