@@ -82,9 +82,11 @@ def test_oak_and_broadleaf_are_two_trees():
 
 def test_the_willow_hangs_its_leaves_on_strands_and_the_beech_in_a_shell():
     """Willow strands are thin twigs falling plumb; the weeping beech's foliage hangs from
-    its bowed limbs without strands."""
+    its bowed limbs without strands: its cards themselves hang (a measure without twigs,
+    where strand_verticality is 0 by definition)."""
     assert measured("weeping_willow")["strand_verticality"] > 0.9
-    assert measured("weeping")["strand_verticality"] < 0.2
+    assert presets.load_preset("weeping").twig_leaves == 0
+    assert measured("weeping")["hanging_share"] >= 0.55
 
 
 OPEN_CROWNS = ("oak", "maple", "broadleaf", "birch", "aspen", "cherry_blossom")
