@@ -127,7 +127,7 @@ def _clip_frames(action) -> np.ndarray:
     return np.arange(first, last + 1)
 
 
-def _rest_relative(arm_ob, bones) -> np.ndarray:
+def _rest_relative(bones) -> np.ndarray:
     """(B, 4, 4) each bone's rest matrix relative to its parent's (the armature's, for a
     root), in Blender's column-vector convention."""
     out = np.empty((len(bones), 4, 4))
@@ -202,7 +202,7 @@ def joint_local_transforms(arm_ob, action, bones, frames):
     turn = np.zeros(axis_angle.shape[:2] + (4, 4))
     turn[..., :3, :3] = _rotation_matrices(axis_angle)
     turn[..., 3, 3] = 1.0
-    local = _rest_relative(arm_ob, bones)[None] @ turn
+    local = _rest_relative(bones)[None] @ turn
     return np.swapaxes(local, -1, -2), scale
 
 

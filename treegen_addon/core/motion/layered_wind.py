@@ -339,7 +339,7 @@ def sway_signals(amplitudes: np.ndarray, keys_hash, salt: int, loop: float, keys
     sum over bins of a_k cos(2 pi k j / keys + phi_k) = c_k cos_kj - s_k sin_kj, with c_k =
     a_k cos phi_k and s_k = a_k sin phi_k, and its derivative -w_k (c_k sin_kj + s_k cos_kj):
     two matrix products over the bins that carry any sway, made exact (exact_matmul)."""
-    n, top = amplitudes.shape
+    n = amplitudes.shape[0]
     if n == 0:
         return np.zeros((n, keys)), np.zeros((n, keys))
     cos_table, sin_table = tables
